@@ -1,0 +1,252 @@
+"""Frame files: the vehicle's physical constants as validated data.
+
+A frame file is TOML (see frames/quad_x.toml). Loading checks every field's
+type, range and consistency and rejects a bad file with a `FrameError`
+naming the field and the reason. A file may set `frame.base` to another
+frame's name and override only what differs.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+FRAMES_DIR = Path(__file__).with_name("frames")
+DEFAULT_FRAME = "quad_x"
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Vec3Positive = Annotated[list[Positive], Field(min_length=3, max_length=3)]
+Vec3NonNegative = Annotated[list[NonNegative], Field(min_length=3, max_length=3)]
+
+
+class FrameError(ValueError):
+    """A frame file that cannot be used, with the field and the reason."""
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+class FrameInfo(_Section):
+    name: str
+    description: str = ""
+    layout: Literal["x", "+"]
+    base: str | None = None
+
+
+class Body(_Section):
+    mass: Annotated[float, Field(ge=0.1, le=10.0, allow_inf_nan=False)]  # kg, seed 001 ER4
+    inertia: Vec3Positive  # kg m^2
+    arm_length: Annotated[float, Field(gt=0.02, le=2.0, allow_inf_nan=False)]  # m
+
+    @model_validator(mode="after")
+    def _triangle_inequality(self):
+        ixx, iyy, izz = self.inertia
+        if ixx + iyy < izz or iyy + izz < ixx or ixx + izz < iyy:
+            raise ValueError("inertia violates the triangle inequality (no rigid body has it)")
+        return self
+
+
+class Aero(_Section):
+    linear_drag: Vec3NonNegative
+    quadratic_drag: Vec3NonNegative
+    rotational_damping: Vec3NonNegative
+
+
+class Propeller(_Section):
+    model: str
+    diameter: Positive
+    thrust_coefficient: Positive
+    drag_torque_coefficient: Positive
+    inertia: Positive
+
+
+class Motor(_Section):
+    model: str
+    kv: Positive  # rpm per volt
+    resistance: Positive
+    rotor_inertia: Positive
+    coulomb_friction: NonNegative
+    viscous_friction: NonNegative
+
+    @property
+    def ke(self) -> float:
+        """Back-EMF constant, V s/rad; equals the torque constant in SI."""
+        return 60.0 / (2.0 * math.pi * self.kv)
+
+
+class Gear(_Section):
+    model: str = ""
+    ratio: Annotated[float, Field(ge=1.0, le=50.0, allow_inf_nan=False)]
+
+
+class Esc(_Section):
+    pwm_min: Annotated[float, Field(ge=500.0, le=2500.0, allow_inf_nan=False)]
+    pwm_max: Annotated[float, Field(ge=500.0, le=2500.0, allow_inf_nan=False)]
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.pwm_max <= self.pwm_min + 100.0:
+            raise ValueError(f"pwm_max ({self.pwm_max}) must exceed pwm_min ({self.pwm_min}) by more than 100 us")
+        return self
+
+
+class Battery(_Section):
+    model: str = ""
+    cells: Annotated[int, Field(ge=1, le=14)]
+    capacity: Positive  # Ah
+    internal_resistance: NonNegative  # ohm
+    avionics_current: NonNegative  # A
+    ocv_soc: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=2)]
+    ocv_volts: Annotated[list[Annotated[float, Field(gt=2.0, le=5.0)]], Field(min_length=2)]
+
+    @model_validator(mode="after")
+    def _curve(self):
+        if len(self.ocv_soc) != len(self.ocv_volts):
+            raise ValueError(f"ocv_soc has {len(self.ocv_soc)} points but ocv_volts has {len(self.ocv_volts)}")
+        if any(b <= a for a, b in zip(self.ocv_soc, self.ocv_soc[1:])):
+            raise ValueError("ocv_soc must increase strictly")
+        if self.ocv_soc[0] != 0.0 or self.ocv_soc[-1] != 1.0:
+            raise ValueError("ocv_soc must run from 0 to 1")
+        if any(b < a for a, b in zip(self.ocv_volts, self.ocv_volts[1:])):
+            raise ValueError("ocv_volts must not fall as the charge rises")
+        return self
+
+
+class Imu(_Section):
+    rate: Annotated[float, Field(ge=50.0, le=8000.0)]
+    gyro_noise_density: NonNegative
+    gyro_bias: NonNegative
+    accel_noise_density: NonNegative
+    accel_bias: NonNegative
+
+
+class Baro(_Section):
+    rate: Annotated[float, Field(ge=1.0, le=1000.0)]
+    noise: NonNegative  # Pa
+    bias: NonNegative  # Pa
+
+
+class Mag(_Section):
+    rate: Annotated[float, Field(ge=1.0, le=1000.0)]
+    noise: NonNegative  # gauss
+    bias: NonNegative  # gauss
+
+
+class Gps(_Section):
+    rate: Annotated[float, Field(ge=0.5, le=50.0)]
+    latency: Annotated[float, Field(ge=0.0, le=1.0)]
+    horizontal_noise: NonNegative
+    vertical_noise: NonNegative
+    drift: NonNegative
+    drift_time_constant: Positive
+    velocity_noise: NonNegative
+    satellites: Annotated[int, Field(ge=0, le=64)]
+
+
+class Sensors(_Section):
+    imu: Imu
+    baro: Baro
+    mag: Mag
+    gps: Gps
+
+
+class Frame(_Section):
+    frame: FrameInfo
+    body: Body
+    aero: Aero
+    propeller: Propeller
+    motor: Motor
+    gear: Gear
+    esc: Esc
+    battery: Battery
+    sensors: Sensors
+
+    @property
+    def name(self) -> str:
+        return self.frame.name
+
+    def rotors(self) -> list[tuple[tuple[float, float, float], int]]:
+        """(position FRD in m, spin: +1 ccw / -1 cw seen from above) per motor, in output order."""
+        d = self.body.arm_length
+        if self.frame.layout == "x":
+            # PX4 quad X: 1 front-right ccw, 2 rear-left ccw, 3 front-left cw, 4 rear-right cw.
+            angles_spins = ((45.0, 1), (225.0, 1), (315.0, -1), (135.0, -1))
+        else:
+            # Seed 002 eq. 2: 1 front, 2 right, 3 back, 4 left; 1 and 3 give +yaw, so they spin ccw.
+            angles_spins = ((0.0, 1), (90.0, -1), (180.0, 1), (270.0, -1))
+        out = []
+        for angle, spin in angles_spins:
+            a = math.radians(angle)
+            out.append(((d * math.cos(a), d * math.sin(a), 0.0), spin))
+        return out
+
+
+def _deep_merge(base: dict, override: dict) -> dict:
+    merged = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _deep_merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _resolve(name_or_path: str | Path) -> Path:
+    text = str(name_or_path)
+    path = Path(text)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    builtin = FRAMES_DIR / f"{text}.toml"
+    if builtin.exists():
+        return builtin
+    known = ", ".join(sorted(p.stem for p in FRAMES_DIR.glob("*.toml")))
+    raise FrameError(f"frame {text!r}: no such file and no built-in frame of that name (built-in: {known})")
+
+
+def _read_raw(path: Path, chain: tuple[Path, ...] = ()) -> dict:
+    if path in chain:
+        raise FrameError(f"frame file {path}: frame.base forms a cycle")
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FrameError(f"frame file {path}: not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FrameError(f"frame file {path}: cannot read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise FrameError(f"frame file {path}: not valid TOML: {exc}") from None
+    base = raw.get("frame", {}).get("base") if isinstance(raw.get("frame"), dict) else None
+    if base is None:
+        return raw
+    if not isinstance(base, str):
+        raise FrameError(f"frame file {path}: frame.base must be a frame name or file")
+    parent = _read_raw(_resolve(base), chain + (path,))
+    return _deep_merge(parent, raw)
+
+
+def _describe(err: dict) -> str:
+    where = ".".join(str(p) for p in err["loc"]) or "(top level)"
+    kind = err["type"]
+    if kind == "missing":
+        return f"{where}: missing"
+    if kind == "extra_forbidden":
+        return f"{where}: unknown key"
+    value = err.get("input")
+    shown = "" if isinstance(value, dict) else f" = {value!r}"
+    return f"{where}{shown}: {err['msg'].removeprefix('Value error, ')}"
+
+
+def load_frame(name_or_path: str | Path = DEFAULT_FRAME) -> Frame:
+    """Load and validate a built-in frame by name, or a frame file by path."""
+    path = _resolve(name_or_path)
+    raw = _read_raw(path)
+    try:
+        return Frame.model_validate(raw)
+    except ValidationError as exc:
+        reasons = "; ".join(_describe(e) for e in exc.errors())
+        raise FrameError(f"frame file {path}: {reasons}") from None

@@ -1,0 +1,232 @@
+"""Sensors: what a flight controller board measures of the plant.
+
+Each sensor samples the plant's truth at its own rate, adds a turn-on bias
+and white noise from the frame file, drawn from its own seeded stream, and
+returns a timestamped sample. `noise=False` gives exact measurements.
+Rates are rounded to whole physics steps so that sampling repeats exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..conventions import rotate_world_to_body
+from ..geo import Home
+from ..seeding import stream
+from .frame import Frame
+from .plant import Plant
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class ImuSample:
+    time: float  # s
+    gyro: Vec3  # rad/s, body FRD
+    accel: Vec3  # m/s^2, specific force, body FRD (reads (0, 0, -g) at rest, level)
+
+
+@dataclass(frozen=True, slots=True)
+class BaroSample:
+    time: float
+    pressure: float  # Pa
+    temperature: float  # deg C
+
+
+@dataclass(frozen=True, slots=True)
+class MagSample:
+    time: float
+    field: Vec3  # gauss, body FRD
+
+
+@dataclass(frozen=True, slots=True)
+class GpsSample:
+    time: float  # s, delivery
+    measured: float  # s, when the position was valid
+    lat: float  # deg
+    lon: float  # deg
+    alt: float  # m AMSL
+    velocity: Vec3  # m/s NED
+    fix_type: int  # 0 none, 3 3-D fix
+    satellites: int
+    eph: float  # m, horizontal accuracy (1-sigma)
+    epv: float  # m, vertical accuracy
+
+
+@dataclass(frozen=True, slots=True)
+class BatterySample:
+    time: float
+    voltage: float  # V
+    current: float  # A
+    charge_used: float  # Ah
+
+
+class _Noise:
+    """Normal deviates drawn in blocks: one numpy call per block, not per sample."""
+
+    def __init__(self, rng: np.random.Generator, width: int, enabled: bool, block: int = 256):
+        self._rng, self._width, self._block, self._enabled = rng, width, block, enabled
+        self._rows: list[list[float]] = []
+        self._i = 0
+
+    def draw(self) -> list[float]:
+        if not self._enabled:
+            return [0.0] * self._width
+        if self._i == len(self._rows):
+            self._rows = self._rng.standard_normal((self._block, self._width)).tolist()
+            self._i = 0
+        row = self._rows[self._i]
+        self._i += 1
+        return row
+
+    def bias(self, sigma: float) -> list[float]:
+        """A turn-on bias drawn once, from the same stream."""
+        if not self._enabled:
+            return [0.0] * self._width
+        return [sigma * v for v in self._rng.standard_normal(self._width).tolist()]
+
+
+class _Periodic:
+    def __init__(self, rate: float, plant: Plant):
+        self.every = max(1, round(1.0 / (rate * plant.dt)))
+        self.next_step = 0
+
+    def due(self, step: int) -> bool:
+        if step >= self.next_step:
+            self.next_step = step + self.every
+            return True
+        return False
+
+
+class Imu(_Periodic):
+    def __init__(self, frame: Frame, plant: Plant, seed: int, noise: bool):
+        cfg = frame.sensors.imu
+        super().__init__(cfg.rate, plant)
+        rate = 1.0 / (self.every * plant.dt)
+        self._noise = _Noise(stream(seed, "imu"), 6, noise)
+        self._gyro_sigma = cfg.gyro_noise_density * math.sqrt(rate)
+        self._accel_sigma = cfg.accel_noise_density * math.sqrt(rate)
+        self.gyro_bias = tuple(self._noise.bias(cfg.gyro_bias)[:3])
+        self.accel_bias = tuple(self._noise.bias(cfg.accel_bias)[3:])
+
+    def sample(self, plant: Plant) -> ImuSample:
+        (p, q, r), (fx, fy, fz) = plant.inertial()
+        n = self._noise.draw()
+        gs, as_, gb, ab = self._gyro_sigma, self._accel_sigma, self.gyro_bias, self.accel_bias
+        return ImuSample(
+            plant.time,
+            (p + gb[0] + gs * n[0], q + gb[1] + gs * n[1], r + gb[2] + gs * n[2]),
+            (fx + ab[0] + as_ * n[3], fy + ab[1] + as_ * n[4], fz + ab[2] + as_ * n[5]),
+        )
+
+
+def isa_pressure(alt_amsl: float) -> tuple[float, float]:
+    """International Standard Atmosphere (troposphere): (pressure Pa, temperature deg C)."""
+    t = 288.15 - 0.0065 * alt_amsl
+    return 101325.0 * (t / 288.15) ** 5.255877, t - 273.15
+
+
+class Baro(_Periodic):
+    def __init__(self, frame: Frame, plant: Plant, home: Home, seed: int, noise: bool):
+        cfg = frame.sensors.baro
+        super().__init__(cfg.rate, plant)
+        self._home = home
+        self._noise = _Noise(stream(seed, "baro"), 1, noise)
+        self._sigma = cfg.noise
+        self.bias = self._noise.bias(cfg.bias)[0]
+
+    def sample(self, plant: Plant) -> BaroSample:
+        pressure, temperature = isa_pressure(self._home.alt - float(plant.x[2]))
+        return BaroSample(plant.time, pressure + self.bias + self._sigma * self._noise.draw()[0], temperature)
+
+
+class Mag(_Periodic):
+    def __init__(self, frame: Frame, plant: Plant, home: Home, seed: int, noise: bool):
+        cfg = frame.sensors.mag
+        super().__init__(cfg.rate, plant)
+        self.earth_field = home.magnetic_field()
+        self._noise = _Noise(stream(seed, "mag"), 3, noise)
+        self._sigma = cfg.noise
+        self.bias = tuple(self._noise.bias(cfg.bias))
+
+    def sample(self, plant: Plant) -> MagSample:
+        _, _, q = plant.kinematics()
+        bx, by, bz = rotate_world_to_body(q, self.earth_field)
+        n, s, b = self._noise.draw(), self._sigma, self.bias
+        return MagSample(plant.time, (bx + b[0] + s * n[0], by + b[1] + s * n[1], bz + b[2] + s * n[2]))
+
+
+class Gps(_Periodic):
+    """A GNSS receiver: white noise plus a slow Gauss-Markov wander, delivered after a latency."""
+
+    def __init__(self, frame: Frame, plant: Plant, home: Home, seed: int, noise: bool):
+        cfg = frame.sensors.gps
+        super().__init__(cfg.rate, plant)
+        self.cfg = cfg
+        self._home = home
+        self._noise = _Noise(stream(seed, "gps"), 9, noise)
+        self._latency_steps = round(cfg.latency / plant.dt)
+        period = self.every * plant.dt
+        self._a = math.exp(-period / cfg.drift_time_constant)
+        self._b = cfg.drift * math.sqrt(1.0 - self._a * self._a)
+        self._drift = [cfg.drift * v for v in self._noise.draw()[:3]]
+        self._pending: deque[tuple[int, GpsSample]] = deque()
+        self.failed = False
+        self._noisy = noise
+
+    def measure(self, plant: Plant) -> None:
+        """Take a fix now; it is delivered `latency` later."""
+        (pn, pe, pd), (vn, ve, vd), _ = plant.kinematics()
+        n, c, d = self._noise.draw(), self.cfg, self._drift
+        a, b = self._a, self._b
+        d[0] = a * d[0] + b * n[0]
+        d[1] = a * d[1] + b * n[1]
+        d[2] = a * d[2] + b * n[2]
+        hn, vn_ = c.horizontal_noise, c.vertical_noise
+        lat, lon, alt = self._home.to_geodetic(pn + d[0] + hn * n[3], pe + d[1] + hn * n[4], pd + d[2] + vn_ * n[5])
+        vs = c.velocity_noise
+        eph = math.hypot(c.drift, c.horizontal_noise) if self._noisy else 0.01
+        epv = math.hypot(c.drift, c.vertical_noise) if self._noisy else 0.01
+        sample = GpsSample(
+            time=(plant.steps + self._latency_steps) * plant.dt, measured=plant.time,
+            lat=lat, lon=lon, alt=alt, velocity=(vn + vs * n[6], ve + vs * n[7], vd + vs * n[8]),
+            fix_type=3 if c.satellites >= 6 else 0, satellites=c.satellites, eph=eph, epv=epv)
+        self._pending.append((plant.steps + self._latency_steps, sample))
+
+    def deliver(self, step: int) -> GpsSample | None:
+        if self._pending and self._pending[0][0] <= step:
+            return self._pending.popleft()[1]
+        return None
+
+
+class SensorSuite:
+    """All of a board's sensors; `poll` after each physics step returns what became due."""
+
+    def __init__(self, frame: Frame, plant: Plant, home: Home, seed: int = 0, noise: bool = True):
+        self.imu = Imu(frame, plant, seed, noise)
+        self.baro = Baro(frame, plant, home, seed, noise)
+        self.mag = Mag(frame, plant, home, seed, noise)
+        self.gps = Gps(frame, plant, home, seed, noise)
+        self.battery = _Periodic(100.0, plant)
+
+    def poll(self, plant: Plant) -> list:
+        step, out = plant.steps, []
+        if self.imu.due(step):
+            out.append(self.imu.sample(plant))
+        if self.baro.due(step):
+            out.append(self.baro.sample(plant))
+        if self.mag.due(step):
+            out.append(self.mag.sample(plant))
+        if self.gps.due(step):
+            self.gps.measure(plant)
+        fix = self.gps.deliver(step)
+        if fix is not None and not self.gps.failed:
+            out.append(fix)
+        if self.battery.due(step):
+            t = plant.truth()
+            out.append(BatterySample(t.time, t.battery_voltage, t.battery_current, t.charge_used))
+        return out
