@@ -192,5 +192,6 @@ def rk4_step(x, duty, driven, wind, c, rpos, rspin, soc_pts, cell_volts, dt, aux
 def advance(x, duty, driven, wind, c, rpos, rspin, soc_pts, cell_volts, dt, steps, contact, aux):
     """`steps` RK4 steps, each followed by the ground constraint."""
     for _ in range(steps):
+        north, east = x[0], x[1]
         rk4_step(x, duty, driven, wind, c, rpos, rspin, soc_pts, cell_volts, dt, aux)
-        resolve_contact(x, contact)
+        resolve_contact(x, contact, north, east)

@@ -197,9 +197,11 @@ def _deep_merge(base: dict, override: dict) -> dict:
     return merged
 
 
-def _resolve(name_or_path: str | Path) -> Path:
+def _resolve(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
     text = str(name_or_path)
     path = Path(text)
+    if relative_to is not None and not path.is_absolute():
+        path = relative_to / path
     if path.suffix == ".toml" or path.exists():
         return path
     builtin = FRAMES_DIR / f"{text}.toml"
@@ -225,7 +227,7 @@ def _read_raw(path: Path, chain: tuple[Path, ...] = ()) -> dict:
         return raw
     if not isinstance(base, str):
         raise FrameError(f"frame file {path}: frame.base must be a frame name or file")
-    parent = _read_raw(_resolve(base), chain + (path,))
+    parent = _read_raw(_resolve(base, path.parent), chain + (path,))
     return _deep_merge(parent, raw)
 
 

@@ -18,14 +18,21 @@ CONTACT_SIZE = 3
 
 
 @njit(cache=True)
-def resolve_contact(x, contact):
-    """Apply the ground constraint to state x in place; update the contact record."""
+def resolve_contact(x, contact, north_before, east_before):
+    """Apply the ground constraint to state x in place; update the contact record.
+
+    north_before, east_before: the horizontal position before the step, where a
+    vehicle that was already resting stays (static friction holds it).
+    """
     if x[2] < 0.0:  # above the ground (NED z down)
         contact[ON_GROUND] = 0.0
         return
     if contact[ON_GROUND] == 0.0:
         contact[TOUCHDOWN_SPEED] = x[5]
         contact[TOUCHDOWNS] += 1.0
+    else:
+        x[0] = north_before
+        x[1] = east_before
     contact[ON_GROUND] = 1.0
     x[2] = 0.0
     for i in range(3, 6):

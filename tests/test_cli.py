@@ -1,0 +1,39 @@
+"""The command line, run as a user runs it."""
+
+import subprocess
+import sys
+
+
+def _mavquad(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "mavquad", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_linearize_prints_matrices_ranks_and_gain():
+    out = _mavquad("linearize")
+    assert out.returncode == 0, out.stderr
+    assert "controllability rank 12/12" in out.stdout and "observability rank 12/12" in out.stdout
+    assert "du/dt = -9.80665 dtheta" in out.stdout
+    assert "K " in out.stdout and "tau_x" in out.stdout
+
+
+def test_frame_command_reports_hover_throttle():
+    out = _mavquad("frame", "--frame", "quad_plus")
+    assert out.returncode == 0, out.stderr
+    assert "layout +" in out.stdout and "thrust-to-weight" in out.stdout
+
+
+def test_bad_arguments_exit_2_with_a_reason(tmp_path):
+    out = _mavquad("linearize", "--frame", "no_such_frame")
+    assert out.returncode == 2 and "no built-in frame" in out.stderr and "Traceback" not in out.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[body]\nmass = 50\n")
+    out = _mavquad("frame", "--frame", str(bad))
+    assert out.returncode == 2 and "frame.name" not in out.stdout and "missing" in out.stderr
+    out = _mavquad("fly-to-the-moon")
+    assert out.returncode == 2 and "invalid choice" in out.stderr
+
+
+def test_bench_prints_plant_speed():
+    out = _mavquad("bench", "--seconds", "1")
+    assert out.returncode == 0, out.stderr
+    assert "plant step (compiled kernel)" in out.stdout and "real-time factor" in out.stdout
