@@ -102,6 +102,10 @@ class Plant:
         """A failed motor's winding is open: it produces no torque and its rotor spins down."""
         self.driven[index] = 0.0 if failed else 1.0
 
+    def set_charge_used(self, ampere_hours: float) -> None:
+        """Set how much of the battery has been used (for tests and failure injection)."""
+        self.x[dyn.ROTOR + self.n_rotors] = 3600.0 * ampere_hours
+
     def step(self, steps: int = 1) -> None:
         while steps > 0:
             n = min(steps, self._until_wind)
@@ -138,6 +142,18 @@ class Plant:
             return rates, rotate_world_to_body((v[6], v[7], v[8], v[9]), (0.0, 0.0, -GRAVITY))
         a = self._aux
         return rates, (float(a[dyn.A_FORCE]), float(a[dyn.A_FORCE + 1]), float(a[dyn.A_FORCE + 2]))
+
+    def electrical(self) -> tuple[float, float, float, tuple[float, ...], tuple[float, ...]]:
+        """(battery voltage V, battery current A, charge used Ah, motor shaft speeds rad/s, ESC input
+        currents A): what a power module and ESC telemetry measure, without building the full truth."""
+        x, aux = self.x, self._aux
+        dyn.derivative(x, self.duty, self.driven, self.wind.velocity, *self._args, self._dx, aux)
+        n, gear = self.n_rotors, self.frame.gear.ratio
+        motor = aux[dyn.A_MOTOR:].reshape(n, dyn.A_MOTOR_STRIDE)[:, dyn.M_CURRENT].tolist()
+        duty = self.duty.tolist()
+        speeds = x[dyn.ROTOR:dyn.ROTOR + n].tolist()
+        return (float(aux[dyn.A_VBATT]), float(aux[dyn.A_IBATT]), float(x[dyn.ROTOR + n]) / 3600.0,
+                tuple(gear * w for w in speeds), tuple(d * i for d, i in zip(duty, motor)))
 
     def truth(self) -> PlantTruth:
         x, aux, dx = self.x, self._aux, self._dx

@@ -227,6 +227,6 @@ class SensorSuite:
         if fix is not None and not self.gps.failed:
             out.append(fix)
         if self.battery.due(step):
-            t = plant.truth()
-            out.append(BatterySample(t.time, t.battery_voltage, t.battery_current, t.charge_used))
+            voltage, current, used, _, _ = plant.electrical()
+            out.append(BatterySample(plant.time, voltage, current, used))
         return out

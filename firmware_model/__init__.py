@@ -1,0 +1,1 @@
+"""An embedded-style autopilot: sensor samples in, PWM out, on simulated time only."""

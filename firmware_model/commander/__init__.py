@@ -1,0 +1,1 @@
+"""Commander: arming, flight modes, landed state and failsafes."""

@@ -1,0 +1,123 @@
+"""Control allocation: torque and collective thrust setpoints -> motor thrusts (PX4 ControlAllocation).
+
+Rotor geometry is in the body FRD frame. A rotor's thrust T acts along body
+-z at (x, y), giving roll moment -y T and pitch moment x T; its drag gives a
+yaw moment spin * (k_m / k_f) T (a ccw rotor, seen from above, pushes the
+body nose right, +z). That is the effectiveness matrix B (rows roll, pitch,
+yaw, thrust; one column per motor, per unit of motor thrust), and the
+allocation is its pseudo-inverse.
+
+Normalised like PX4: roll and pitch share one scale, the larger of
+sqrt(sum of squares / (n / 2)) over the two columns of the allocation; the
+yaw column is scaled to a largest entry of 1; the collective column to 1 per
+motor (X quad: unit roll moves each motor by 1/sqrt(2), + quad: by 1). So a unit torque setpoint moves motor thrusts by at most ~1 in
+[0, 1], and a collective c with no torque gives every motor c.
+
+Desaturation, highest priority first (PX4's behaviour with airmode off):
+roll and pitch, scaled down together (keeping the tilt direction) only if
+their spread alone exceeds the motor range; then the collective, raised or
+lowered so that roll and pitch fit; yaw last, cut to whatever range the
+motors have left. The axes that did not get the torque asked are reported
+as saturated, positive or negative, for the rate controller's anti-windup.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+Vec3 = tuple[float, float, float]
+Flags3 = tuple[bool, bool, bool]
+
+_SATURATION_TOLERANCE = 1e-6  # normalised torque: below this a cut is rounding, not saturation
+
+
+@dataclass(frozen=True, slots=True)
+class Rotor:
+    x: float  # m, body FRD, forward of the centre of mass
+    y: float  # m, body FRD, right of the centre of mass
+    spin: int  # +1 counter-clockwise seen from above, -1 clockwise
+
+
+@dataclass(frozen=True, slots=True)
+class MixerOutput:
+    motors: tuple[float, ...]  # normalised thrust per motor in [0, 1], output order
+    saturated_positive: Flags3  # roll, pitch, yaw: got less positive torque than asked
+    saturated_negative: Flags3  # roll, pitch, yaw: got less negative torque than asked
+
+
+class Mixer:
+    def __init__(self, rotors: Sequence[Rotor], moment_ratio: float):
+        """`moment_ratio` is k_m / k_f (m): rotor drag torque per unit of thrust."""
+        if len(rotors) < 4:
+            raise ValueError(f"a multicopter mixer needs at least 4 rotors, got {len(rotors)}")
+        if moment_ratio <= 0.0:
+            raise ValueError(f"moment_ratio (k_m / k_f) must be positive, got {moment_ratio}")
+        self.rotors = tuple(rotors)
+        b = np.array([
+            [-r.y for r in rotors],
+            [r.x for r in rotors],
+            [r.spin * moment_ratio for r in rotors],
+            [1.0 for _ in rotors],
+        ])
+        self.effectiveness = b  # torque (N m) and thrust (N) per N of motor thrust
+        a = np.linalg.pinv(b)
+        half = len(rotors) / 2.0
+        tilt_scale = max(np.sqrt(a[:, 0] @ a[:, 0] / half), np.sqrt(a[:, 1] @ a[:, 1] / half))
+        a[:, 0] /= tilt_scale
+        a[:, 1] /= tilt_scale
+        a[:, 2] /= np.max(np.abs(a[:, 2]))
+        a[:, 3] /= np.mean(np.abs(a[:, 3]))
+        a[np.abs(a) < 1e-9] = 0.0
+        if np.ptp(a[:, 3]) > 1e-9:
+            # The collective shift below assumes every motor carries the collective alike.
+            raise ValueError("rotor geometry gives an uneven collective allocation; not supported")
+        self.allocation = a  # normalised: motor thrusts per unit (roll, pitch, yaw, collective)
+        self._roll = tuple(float(v) for v in a[:, 0])
+        self._pitch = tuple(float(v) for v in a[:, 1])
+        self._yaw = tuple(float(v) for v in a[:, 2])
+        self._rp = tuple(zip(self._roll, self._pitch))
+
+    def reset(self) -> None:
+        """Nothing to forget: allocation is memoryless. Kept for the common controller interface."""
+
+    def mix(self, torque_sp: Vec3, thrust: float) -> MixerOutput:
+        """Motor thrusts for a normalised torque setpoint ([-1, 1] per axis) and collective thrust ([0, 1])."""
+        roll, pitch, yaw = torque_sp
+        r = 1.0 if roll > 1.0 else (-1.0 if roll < -1.0 else roll)
+        p = 1.0 if pitch > 1.0 else (-1.0 if pitch < -1.0 else pitch)
+        y = 1.0 if yaw > 1.0 else (-1.0 if yaw < -1.0 else yaw)
+        c = 1.0 if thrust > 1.0 else (0.0 if thrust < 0.0 else thrust)
+
+        tilt = [kr * r + kp * p for kr, kp in self._rp]
+        lo, hi = min(tilt), max(tilt)
+        if hi - lo > 1.0:
+            s = 1.0 / (hi - lo)
+            r, p, lo, hi = r * s, p * s, lo * s, hi * s
+            tilt = [s * t for t in tilt]
+        # Collective: as asked if roll and pitch fit around it, else the nearest level where they do.
+        c = -lo if c + lo < 0.0 else (1.0 - hi if c + hi > 1.0 else c)
+
+        # Yaw: the largest part of the request that keeps every motor in [0, 1].
+        y_hi, y_lo = 1.0, -1.0
+        for t, ky in zip(tilt, self._yaw):
+            u = c + t
+            if ky > 0.0:
+                y_hi = min(y_hi, (1.0 - u) / ky)
+                y_lo = max(y_lo, -u / ky)
+            elif ky < 0.0:
+                y_hi = min(y_hi, -u / ky)
+                y_lo = max(y_lo, (1.0 - u) / ky)
+        y = y_hi if y > y_hi else (y_lo if y < y_lo else y)
+
+        motors = tuple(
+            min(1.0, max(0.0, c + t + ky * y)) for t, ky in zip(tilt, self._yaw)
+        )
+        tol = _SATURATION_TOLERANCE
+        return MixerOutput(
+            motors=motors,
+            saturated_positive=(r < roll - tol, p < pitch - tol, y < yaw - tol),
+            saturated_negative=(r > roll + tol, p > pitch + tol, y > yaw + tol),
+        )

@@ -1,0 +1,216 @@
+"""Position control: trajectory setpoint -> attitude and collective thrust setpoints (PX4 PositionControl).
+
+World frame NED; body FRD; quaternions Hamilton (w, x, y, z), body -> world.
+
+Per axis the setpoint picks the loops, as PX4's trajectory_setpoint does:
+a finite position closes the position P loop (the velocity, if finite, adds
+as feed-forward); a NaN position with a finite velocity closes only the
+velocity loop; NaN in both leaves the acceleration feed-forward alone
+(NaN acceleration counts as zero).
+
+    velocity_sp     = P_pos (position_sp - position) + velocity_ff,  limited
+    acceleration_sp = P_vel e + I_vel (integral of e) - D_vel dv/dt + acceleration_ff
+
+The thrust must give acceleration_sp against gravity: its direction is that
+of acceleration_sp - g, tilted no further than tilt_max from vertical; its
+size comes from the hover thrust, which holds 1 g: thrust = hover |a - g| / g
+(when the tilt limit cuts in, the vertical part is what is kept). Vertical
+thrust has priority over horizontal within thrust_max, except for a
+horizontal margin. The thrust direction and the yaw setpoint give the
+attitude setpoint.
+
+Anti-windup: the vertical integral freezes while the thrust sits on a limit
+in the direction the error pushes, and is clamped to +-1 g; while tilt or
+thrust limits cut the horizontal demand, the horizontal one integrates only
+the part of the error that does not push further along the demand. (PX4
+uses tracking anti-windup there; after a saturated step that drives the
+integral far the other way and leaves a slow tail.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .gains import PositionGains
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+GRAVITY = 9.80665  # m/s^2, the same standard gravity as mavquad.conventions
+NAN = float("nan")
+NAN3: Vec3 = (NAN, NAN, NAN)
+
+
+@dataclass(frozen=True, slots=True)
+class TrajectorySetpoint:
+    position: Vec3 = NAN3  # m, NED; NaN axis: no position control on it
+    velocity: Vec3 = NAN3  # m/s, NED; feed-forward where the position is set, else the setpoint
+    acceleration: Vec3 = NAN3  # m/s^2, NED; feed-forward, NaN = 0
+    yaw: float = NAN  # rad; NaN holds the current heading
+    yawspeed: float = NAN  # rad/s, about world z (down); feed-forward, NaN = 0
+
+
+@dataclass(frozen=True, slots=True)
+class PositionOutput:
+    attitude_sp: Quat  # body -> world
+    thrust: float  # normalised collective along body -z, [thrust_min, thrust_max]
+    yawspeed_ff: float  # rad/s, for the attitude controller
+    velocity_sp: Vec3  # m/s, NED, after limits; NaN where not velocity-controlled
+    acceleration_sp: Vec3  # m/s^2, NED, the demand before thrust and tilt limits
+
+
+class PositionController:
+    def __init__(self, gains: PositionGains = PositionGains()):
+        g = gains
+        if not (0.0 < g.tilt_max < math.pi / 2):
+            raise ValueError(f"tilt_max must be in (0, pi/2) rad, got {g.tilt_max}")
+        if not (0.0 < g.hover_thrust < 1.0):
+            raise ValueError(f"hover_thrust must be in (0, 1), got {g.hover_thrust}")
+        if not (0.0 <= g.thrust_min < g.thrust_max <= 1.0):
+            raise ValueError(f"need 0 <= thrust_min < thrust_max <= 1, got {g.thrust_min}, {g.thrust_max}")
+        self.gains = g
+        self._kp = (g.xy_p, g.xy_p, g.z_p)
+        self._kv = (g.xy_vel_p, g.xy_vel_p, g.z_vel_p)
+        self._ki = (g.xy_vel_i, g.xy_vel_i, g.z_vel_i)
+        self._kd = (g.xy_vel_d, g.xy_vel_d, g.z_vel_d)
+        self._tau_d = 1.0 / (2.0 * math.pi * g.vel_derivative_cutoff)
+        self._cos_tilt, self._sin_tilt = math.cos(g.tilt_max), math.sin(g.tilt_max)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the velocity integral and the derivative history (on arming, or while landed)."""
+        self.integral: Vec3 = (0.0, 0.0, 0.0)  # m/s^2, NED
+        self.velocity_derivative: Vec3 = (0.0, 0.0, 0.0)  # m/s^2, NED, filtered
+        self._last_velocity: Vec3 | None = None
+
+    def update(self, sp: TrajectorySetpoint, position: Vec3, velocity: Vec3, yaw: float, dt: float) -> PositionOutput:
+        """Setpoints for the attitude controller from the estimated position (m), velocity (m/s, NED) and yaw (rad)."""
+        g = self.gains
+        kp, kv, ki, kd = self._kp, self._kv, self._ki, self._kd
+
+        # Position P plus velocity feed-forward (NaN: that loop is open).
+        vsp = []
+        for k, ps, vff, pos in zip(kp, sp.position, sp.velocity, position):
+            if ps == ps:
+                vsp.append(k * (ps - pos) + (vff if vff == vff else 0.0))
+            else:
+                vsp.append(vff)
+        vx, vy, vz = vsp
+        if vx == vx and vy == vy:
+            speed = math.hypot(vx, vy)
+            if speed > g.xy_vel_max:
+                vx, vy = vx * g.xy_vel_max / speed, vy * g.xy_vel_max / speed
+        else:
+            vx = max(-g.xy_vel_max, min(g.xy_vel_max, vx)) if vx == vx else vx
+            vy = max(-g.xy_vel_max, min(g.xy_vel_max, vy)) if vy == vy else vy
+        if vz == vz:
+            vz = max(-g.z_vel_max_up, min(g.z_vel_max_down, vz))
+        vsp = (vx, vy, vz)
+
+        # Velocity derivative for the D term, low-passed.
+        last = self._last_velocity
+        vdot = self.velocity_derivative
+        if last is not None:
+            alpha = dt / (dt + self._tau_d)
+            vdot = tuple(d + alpha * ((v - l) / dt - d) for d, v, l in zip(vdot, velocity, last))
+            self.velocity_derivative = vdot
+        self._last_velocity = velocity
+
+        # Velocity PID plus acceleration feed-forward.
+        err = []
+        acc = []
+        for s, v, i, p, d, vd, aff in zip(vsp, velocity, self.integral, kv, kd, vdot, sp.acceleration):
+            a = aff if aff == aff else 0.0
+            if s == s:
+                e = s - v
+                a += p * e + i - d * vd
+            else:
+                e = 0.0
+            err.append(e)
+            acc.append(a)
+        ax, ay, az = acc
+
+        # Thrust direction: body z (world axes) opposite to the specific force a - g.
+        fz = az - GRAVITY
+        n = math.sqrt(ax * ax + ay * ay + fz * fz)
+        if n > 1e-6 and fz < 0.0:
+            bx, by, bz = -ax / n, -ay / n, -fz / n
+        else:
+            bx, by, bz = 0.0, 0.0, 1.0  # no upward thrust asked: stay level at minimum thrust
+        xy_cut = bz < self._cos_tilt
+        if xy_cut:
+            h = math.hypot(bx, by)
+            bx, by, bz = bx / h * self._sin_tilt, by / h * self._sin_tilt, self._cos_tilt
+        # Size: the vertical part of hover_thrust * |a - g| / g, kept through the tilt.
+        hover = g.hover_thrust
+        demand = -hover * fz / (GRAVITY * bz)
+        at_min = demand <= g.thrust_min
+        t = g.thrust_min if at_min else demand
+        tx, ty, tz = -bx * t, -by * t, -bz * t
+
+        # Vertical before horizontal within thrust_max, keeping a horizontal margin.
+        t_max = g.thrust_max
+        txy = math.hypot(tx, ty)
+        kept_xy = min(txy, g.thrust_xy_margin)
+        tz_max = math.sqrt(max(t_max * t_max - kept_xy * kept_xy, 0.0))
+        at_max = -tz >= tz_max
+        if at_max:
+            tz = -tz_max
+        txy_max = math.sqrt(max(t_max * t_max - tz * tz, 0.0))
+        if txy > txy_max:
+            tx, ty = tx * txy_max / txy, ty * txy_max / txy
+            xy_cut = True
+
+        # Integrals with anti-windup.
+        ex, ey, ez = err
+        if (at_min and ez > 0.0) or (at_max and ez < 0.0):
+            ez = 0.0
+        if xy_cut:
+            # Drop the part of the error that would raise the horizontal demand further.
+            push = (ex * ax + ey * ay) / (ax * ax + ay * ay)
+            if push > 0.0:
+                ex = ex - push * ax if vx == vx else 0.0
+                ey = ey - push * ay if vy == vy else 0.0
+        ix, iy, iz = self.integral
+        ix += ki[0] * ex * dt
+        iy += ki[1] * ey * dt
+        iz = max(-GRAVITY, min(GRAVITY, iz + ki[2] * ez * dt))
+        self.integral = (ix, iy, iz)
+
+        thrust = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if thrust > 1e-9:
+            bx, by, bz = -tx / thrust, -ty / thrust, -tz / thrust
+        yaw_sp = sp.yaw if sp.yaw == sp.yaw else yaw
+        yawspeed = sp.yawspeed if sp.yawspeed == sp.yawspeed else 0.0
+        return PositionOutput(
+            attitude_sp=_attitude_from_thrust(bx, by, bz, yaw_sp),
+            thrust=thrust,
+            yawspeed_ff=yawspeed,
+            velocity_sp=vsp,
+            acceleration_sp=(ax, ay, az),
+        )
+
+
+def _attitude_from_thrust(bx: float, by: float, bz: float, yaw: float) -> Quat:
+    """Quaternion whose body z axis is the unit world vector (bx, by, bz) (bz > 0), nose toward `yaw`."""
+    # Body x: perpendicular to body z and to the horizontal direction 90 deg right of the yaw.
+    cx, cy = -math.sin(yaw), math.cos(yaw)
+    xx, xy, xz = cy * bz, -cx * bz, cx * by - cy * bx
+    n = math.sqrt(xx * xx + xy * xy + xz * xz)
+    xx, xy, xz = xx / n, xy / n, xz / n
+    # Body y = z x x.
+    yx, yy, yz = by * xz - bz * xy, bz * xx - bx * xz, bx * xy - by * xx
+    # Rotation matrix with columns x, y, z -> quaternion, from its largest-magnitude form.
+    trace = xx + yy + bz
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        return (0.25 * s, (yz - by) / s, (bx - xz) / s, (xy - yx) / s)
+    if xx > yy and xx > bz:
+        s = 2.0 * math.sqrt(1.0 + xx - yy - bz)
+        return ((yz - by) / s, 0.25 * s, (yx + xy) / s, (bx + xz) / s)
+    if yy > bz:
+        s = 2.0 * math.sqrt(1.0 + yy - xx - bz)
+        return ((bx - xz) / s, (yx + xy) / s, 0.25 * s, (by + yz) / s)
+    s = 2.0 * math.sqrt(1.0 + bz - xx - yy)
+    return ((xy - yx) / s, (bx + xz) / s, (by + yz) / s, 0.25 * s)

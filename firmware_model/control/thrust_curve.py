@@ -1,0 +1,62 @@
+"""Motor output: normalised thrust <-> PWM pulse width (PX4 THR_MDL_FAC).
+
+A propeller's thrust grows with the square of its speed and the speed about
+linearly with ESC throttle u, so thrust is not linear in u. PX4 models the
+normalised thrust as
+
+    t = (1 - f) u + f u^2,      f = THR_MDL_FAC in [0, 1]
+
+and inverts it, so that the mixer works in thrust. The throttle u maps
+linearly onto [pwm_min, pwm_max] microseconds; a disarmed output is the
+fixed `pwm_disarmed`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .gains import OutputGains
+
+
+class ThrustCurve:
+    def __init__(self, gains: OutputGains = OutputGains()):
+        f = gains.thrust_model_factor
+        if not (0.0 <= f <= 1.0):
+            raise ValueError(f"thrust_model_factor must be in [0, 1], got {f}")
+        if gains.pwm_max <= gains.pwm_min:
+            raise ValueError(f"pwm_max ({gains.pwm_max}) must exceed pwm_min ({gains.pwm_min})")
+        self.gains = gains
+        self._f = f
+        self._lin = 1.0 - f
+        self._pwm_min = gains.pwm_min
+        self._pwm_span = gains.pwm_max - gains.pwm_min
+        self.pwm_disarmed = gains.pwm_disarmed
+
+    def reset(self) -> None:
+        """Nothing to forget: the curve is memoryless. Kept for the common controller interface."""
+
+    def throttle(self, thrust: float) -> float:
+        """ESC throttle u in [0, 1] that gives normalised thrust `thrust` (clamped to [0, 1])."""
+        if thrust <= 0.0:
+            return 0.0
+        t = 1.0 if thrust > 1.0 else thrust
+        f, lin = self._f, self._lin
+        # Positive root of f u^2 + (1 - f) u - t = 0, in the form without cancellation at small t.
+        return 2.0 * t / (lin + math.sqrt(lin * lin + 4.0 * f * t))
+
+    def pwm(self, thrust: float) -> float:
+        """Pulse width (us) for a normalised motor thrust."""
+        return self._pwm_min + self._pwm_span * self.throttle(thrust)
+
+    def update(self, thrusts, armed: bool = True) -> tuple[float, ...]:
+        """Pulse widths (us) for every motor; all `pwm_disarmed` when not armed."""
+        if not armed:
+            return tuple(self.pwm_disarmed for _ in thrusts)
+        pwm = self.pwm
+        return tuple(pwm(t) for t in thrusts)
+
+    def thrust(self, pwm_us: float) -> float:
+        """The inverse: normalised thrust for a pulse width (us), 0 below pwm_min, 1 above pwm_max."""
+        u = (pwm_us - self._pwm_min) / self._pwm_span
+        u = 1.0 if u > 1.0 else (0.0 if u < 0.0 else u)
+        return self._lin * u + self._f * u * u

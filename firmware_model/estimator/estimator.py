@@ -1,0 +1,180 @@
+"""The estimator task: sensor samples in, one `EstimatorState` out.
+
+Frames: NED about the origin (home) for position, velocity and acceleration;
+body FRD for rates and gyro bias; attitude q = (w, x, y, z) body -> world.
+Time is the sample timestamps' only: nothing here reads a clock.
+
+The attitude filter's tilt reference is the position filter's acceleration
+estimate while GPS aids the horizontal channels (so forward flight, where
+the accelerometer reads rotor drag rather than gravity, does not tilt the
+estimate), and zero acceleration otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from mavquad.conventions import quat_to_euler
+from mavquad.geo import Home
+from mavquad.plant.sensors import BaroSample, BatterySample, GpsSample, ImuSample, MagSample
+
+from .attitude import AttitudeEstimator, AttitudeParams
+from .position import PositionEstimator, PositionParams
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class EstimatorParams:
+    gps_timeout: float = 1.0  # s without a GPS sample before gps_ok drops (the GPS-loss failsafe's input)
+    dead_reckoning_timeout: float = 5.0  # s, EKF2_NOAID_TOUT: horizontal position stays valid this long unaided
+    converge_time: float = 1.0  # s after alignment before the attitude may count as converged
+    converge_tilt: float = math.radians(1.0)  # rad, low-passed tilt correction residual limit
+    converge_heading: float = math.radians(3.0)  # rad, low-passed heading correction residual limit
+    converge_eph: float = 1.0  # m, horizontal accuracy needed once GPS is in use
+    converge_epv: float = 1.5  # m, vertical accuracy needed
+    global_eph: float = 5.0  # m: a worse horizontal accuracy invalidates the global position
+
+
+@dataclass(frozen=True, slots=True)
+class EstimatorState:
+    time: float  # s, of the newest sample
+    attitude: Quat  # w, x, y, z, body FRD -> world NED
+    euler: Vec3  # roll, pitch, yaw (rad), derived from the quaternion
+    rates: Vec3  # rad/s, body FRD, gyro bias removed
+    position: Vec3  # m, NED about the origin
+    velocity: Vec3  # m/s, NED
+    acceleration: Vec3  # m/s^2, NED, kinematic (gravity removed)
+    gyro_bias: Vec3  # rad/s, body FRD
+    accel_bias: Vec3  # m/s^2, NED: the acceleration error the position filter has learnt
+    altitude_amsl: float  # m
+    lat: float  # deg
+    lon: float  # deg
+    alt: float  # m AMSL (same as altitude_amsl)
+    eph: float  # m, 1-sigma horizontal position accuracy
+    epv: float  # m, 1-sigma vertical position accuracy
+    attitude_valid: bool  # aligned
+    altitude_valid: bool  # barometer in use
+    local_position_valid: bool  # GPS-referenced, and unaided for less than the dead-reckoning timeout
+    global_position_valid: bool  # local position valid and eph below the global limit
+    converged: bool  # filters settled: the pre-arm check
+    gps_ok: bool  # a GPS fix arrived within gps_timeout
+
+
+class _GpsWatch:
+    """GPS health from sample timestamps: the time of the last fix seen, against the newest sample time."""
+
+    def __init__(self, timeout: float):
+        self.timeout = timeout
+        self.last_fix = math.nan
+
+    def saw(self, sample: GpsSample) -> None:
+        if sample.fix_type >= 3:
+            self.last_fix = sample.time
+
+    def ok(self, now: float) -> bool:
+        return now - self.last_fix <= self.timeout  # False while last_fix is NaN
+
+
+class Estimator:
+    """Attitude + position estimation from ImuSample, MagSample, BaroSample and GpsSample."""
+
+    def __init__(self, home: Home, mag_field_ned: Vec3 | None = None, params: EstimatorParams = EstimatorParams(),
+                 attitude_params: AttitudeParams = AttitudeParams(),
+                 position_params: PositionParams = PositionParams()):
+        """home: the NED origin. mag_field_ned: Earth field there (gauss, NED); by default the World
+        Magnetic Model's at home."""
+        self.params = params
+        self.attitude = AttitudeEstimator(mag_field_ned or home.magnetic_field(), attitude_params)
+        self.position = PositionEstimator(home, position_params)
+        self._gps = _GpsWatch(params.gps_timeout)
+        self._time = math.nan
+        self._handlers = {ImuSample: self._on_imu, MagSample: self.attitude.update_mag,
+                          BaroSample: self.position.fuse_baro, GpsSample: self._on_gps,
+                          BatterySample: _ignore}
+
+    def update(self, sample) -> None:
+        """Take any sensor sample; samples must come in time order."""
+        try:
+            handler = self._handlers[type(sample)]
+        except KeyError:
+            raise TypeError(f"not a sensor sample: {type(sample).__name__}") from None
+        handler(sample)
+
+    def _on_imu(self, sample: ImuSample) -> None:
+        self._time = sample.time
+        position = self.position
+        aided = position.horizontal_initialised and self._gps.ok(sample.time)
+        attitude = self.attitude
+        f_ned = attitude.update_imu(sample, level=not aided)
+        if attitude.aligned:
+            position.predict(sample.time, f_ned)
+            if not aided:
+                cx, cy = attitude.tilt_correction
+                position.rotate_bias((cx, cy, 0.0), f_ned)
+
+    def _on_gps(self, sample: GpsSample) -> None:
+        self._gps.saw(sample)
+        if self.attitude.aligned and self.position.fuse_gps(sample):
+            # The horizontal acceleration error the fix revealed is tilt error: move it into the attitude.
+            rotation = self.position.tilt_from_bias()
+            self.attitude.correct_tilt(rotation)
+            self.position.rotate_bias(rotation, self.position.specific_force)
+
+    def state(self) -> EstimatorState:
+        p, att, pos = self.params, self.attitude, self.position
+        now = self._time
+        gps_ok = self._gps.ok(now)
+        local_valid = pos.horizontal_initialised and now - pos.last_horizontal_fusion <= p.dead_reckoning_timeout
+        eph, epv = pos.eph, pos.epv
+        attitude_converged = (att.aligned and now - att.aligned_time >= p.converge_time
+                              and att.tilt_residual < p.converge_tilt and att.heading_residual < p.converge_heading)
+        converged = (attitude_converged and pos.vertical_initialised and epv < p.converge_epv
+                     and (not gps_ok or (local_valid and eph < p.converge_eph)))
+        lat, lon, alt = pos.global_position()
+        return EstimatorState(
+            time=now, attitude=att.q, euler=quat_to_euler(att.q), rates=att.rates,
+            position=pos.position, velocity=pos.velocity, acceleration=pos.acceleration,
+            gyro_bias=att.gyro_bias, accel_bias=pos.accel_bias, altitude_amsl=alt, lat=lat, lon=lon, alt=alt,
+            eph=eph, epv=epv, attitude_valid=att.aligned, altitude_valid=pos.vertical_initialised,
+            local_position_valid=local_valid, global_position_valid=local_valid and eph < p.global_eph,
+            converged=converged, gps_ok=gps_ok)
+
+
+def _ignore(sample) -> None:
+    """Battery samples carry nothing the estimator uses."""
+
+
+class IdealEstimator:
+    """FOR TESTS ONLY: reports the plant's truth as the estimate.
+
+    It breaks the firmware boundary on purpose (the firmware must see only
+    sensor samples): it is built with a function returning `PlantTruth`, so
+    that controllers can be tested apart from estimation errors. gps_ok is
+    still derived from the GPS samples it is given, so failsafes behave as
+    with the real estimator.
+    """
+
+    def __init__(self, truth: Callable[[], object], home: Home, params: EstimatorParams = EstimatorParams()):
+        self._truth = truth
+        self._home = home
+        self._gps = _GpsWatch(params.gps_timeout)
+        self._time = math.nan
+
+    def update(self, sample) -> None:
+        self._time = sample.time
+        if isinstance(sample, GpsSample):
+            self._gps.saw(sample)
+
+    def state(self) -> EstimatorState:
+        t = self._truth()
+        lat, lon, alt = self._home.to_geodetic(*t.position)
+        return EstimatorState(
+            time=t.time, attitude=t.attitude, euler=t.euler, rates=t.rates, position=t.position,
+            velocity=t.velocity, acceleration=t.acceleration, gyro_bias=(0.0, 0.0, 0.0),
+            accel_bias=(0.0, 0.0, 0.0), altitude_amsl=alt, lat=lat, lon=lon, alt=alt, eph=0.0, epv=0.0,
+            attitude_valid=True, altitude_valid=True, local_position_valid=True, global_position_valid=True,
+            converged=True, gps_ok=self._gps.ok(self._time))
