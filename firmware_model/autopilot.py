@@ -300,6 +300,8 @@ class Autopilot:
                 self.pos_ctrl.reset()  # down on the ground: idle, don't wind up pushing into it
                 self._attitude_sp = AttitudeSetpoint(_yaw_only(e.attitude), self.pos_ctrl.gains.thrust_min)
                 return
+            if landed:
+                self.pos_ctrl.reset()  # nothing to integrate against while the ground holds us
             out = self.pos_ctrl.update(sp, e.position, e.velocity, e.euler[2], dt)
             self._attitude_sp = AttitudeSetpoint(out.attitude_sp, out.thrust, out.yawspeed_ff)
         else:

@@ -16,6 +16,13 @@ REFERENCE_SOC = 0.5  # tune for a half-charged battery, as a pilot would
 AUTOSTART = {"x": 4001, "+": 5001}  # PX4's generic quad X and quad + airframe ids
 MOTOR_FUNCTION_1 = 101  # PWM_MAIN_FUNCn value of "Motor 1"
 
+# Velocity-loop tuning for these frames (stiffer than PX4's stock values, P at PX4's maximum: a 2 m circle at
+# 1 m/s within a few cm; D at its minimum: on the measured acceleration it fights the turn).
+TUNING = {
+    "MPC_XY_VEL_P_ACC": 5.0, "MPC_XY_VEL_I_ACC": 4.0, "MPC_XY_VEL_D_ACC": 0.1,
+    "MPC_Z_VEL_P_ACC": 6.0, "MPC_Z_VEL_I_ACC": 3.0, "MPC_Z_VEL_D_ACC": 0.0,
+}
+
 
 def thrust_model_factor(frame: Frame) -> float:
     """THR_MDL_FAC: the f in thrust/thrust_max = (1 - f) u + f u^2 that best fits the motor chain."""
@@ -34,6 +41,7 @@ def airframe_parameters(frame: Frame) -> dict[str, float]:
     top = full_throttle_trim(frame, REFERENCE_SOC)
     km = frame.propeller.drag_torque_coefficient / frame.propeller.thrust_coefficient
     params: dict[str, float] = {
+        **TUNING,
         "SYS_AUTOSTART": AUTOSTART[frame.frame.layout],
         "CA_ROTOR_COUNT": len(rotors),
         "MPC_THR_HOVER": round(frame.body.mass * GRAVITY / (len(rotors) * top.thrust), 3),

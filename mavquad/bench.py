@@ -85,6 +85,51 @@ def interpreted_step_seconds(frame_name: str, steps: int = 300) -> float | None:
         return None
 
 
+def _hovering_simulation(esc: str = "pwm"):
+    from .scenario import ready_vehicle, take_off
+    from .simulation import SimulationConfig
+
+    sim = ready_vehicle(SimulationConfig(seed=1, esc=esc, log=False))
+    take_off(sim, 2.0, settle=1.0)
+    return sim
+
+
+def closed_loop_seconds(seconds: float, esc: str = "pwm") -> float:
+    """Wall seconds per simulated second: plant at 1 kHz, sensors, the whole firmware, hovering."""
+    sim = _hovering_simulation(esc)
+    t0 = time.perf_counter()
+    sim.run_for(seconds)
+    wall = time.perf_counter() - t0
+    sim.close()
+    return wall / seconds
+
+
+_STAGES = (  # where a profiled function's file lies -> the stage it belongs to
+    ("firmware_model/estimator", "estimator"), ("firmware_model/control", "control (rate, attitude, position, mixer)"),
+    ("firmware_model/navigator", "navigator"), ("firmware_model/commander", "commander"),
+    ("firmware_model/esc", "ESC output"), ("firmware_model/autopilot", "scheduler (autopilot)"),
+    ("mavquad/plant/sensors", "sensors"), ("mavquad/plant", "plant"), ("mavquad/simulation", "lock-step loop"),
+)
+
+
+def closed_loop_profile(seconds: float) -> list[tuple[str, float]]:
+    """Share of the closed loop's time by stage (self time of the functions in each folder)."""
+    import cProfile
+    import pstats
+
+    sim = _hovering_simulation()
+    profiler = cProfile.Profile()
+    profiler.enable()
+    sim.run_for(seconds)
+    profiler.disable()
+    totals: dict[str, float] = {}
+    for (filename, _, _), (_, _, tottime, _, _) in pstats.Stats(profiler).stats.items():
+        stage = next((name for folder, name in _STAGES if folder in filename.replace("\\", "/")), "other (numpy, ...)")
+        totals[stage] = totals.get(stage, 0.0) + tottime
+    whole = sum(totals.values())
+    return sorted(((k, v / whole) for k, v in totals.items()), key=lambda kv: -kv[1])
+
+
 def run_benchmarks(frame: Frame, seconds: float = 20.0) -> None:
     steps = max(1000, int(seconds * RATE))
     print(f"mavquad bench: frame {frame.name}, physics {RATE:.0f} Hz RK4, {steps} steps per figure, best of 3")
@@ -96,3 +141,10 @@ def run_benchmarks(frame: Frame, seconds: float = 20.0) -> None:
     if t_py is not None:
         print(f"  plant step, interpreted (no JIT)  {t_py * 1e6:8.2f} us/step   real-time factor {1 / (t_py * RATE):8.1f}x"
               f"   (compiled is {t_py / t_plant:.0f}x faster)")
+    t_loop = min(closed_loop_seconds(seconds) for _ in range(3))
+    print(f"  closed loop, direct PWM (quad_x)  {t_loop * 1e3:8.2f} ms/sim-s real-time factor {1 / t_loop:8.1f}x")
+    t_can = closed_loop_seconds(min(seconds, 5.0), esc="can")
+    print(f"  closed loop, DroneCAN ESC bus     {t_can * 1e3:8.2f} ms/sim-s real-time factor {1 / t_can:8.1f}x")
+    print("  where the closed loop's time goes (profiled, self time):")
+    for stage, share in closed_loop_profile(min(seconds, 10.0)):
+        print(f"    {100 * share:5.1f} %  {stage}")

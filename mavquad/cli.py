@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from .plant.frame import DEFAULT_FRAME, FrameError, load_frame
 
@@ -35,6 +36,39 @@ def _cmd_frame(args) -> int:
     return 0
 
 
+def _cmd_plot(args) -> int:
+    from .flightlog import FlightLog
+    from .plot import plot_log
+
+    try:
+        log = FlightLog.load(args.log)
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"mavquad: cannot read flight log {args.log}: {exc}", file=sys.stderr)
+        return 2
+    out = args.out or str(Path(args.log).with_suffix(".png"))
+    print(plot_log(log, Path(out), Path(args.log).stem))
+    return 0
+
+
+def _cmd_goals(args) -> int:
+    from . import goals
+    from .plot import plot_log
+
+    out = Path(args.out)
+    flights = [
+        ("goal1_hover_1m", lambda: goals.hover_1m(duration=args.hover_seconds)),
+        ("goal2_circle_2m_orbit", goals.circle_2m_orbit),
+        ("goal2_circle_2m_mission", goals.circle_2m_mission),
+        ("goal3_manoeuvre", goals.manoeuvre),
+    ]
+    for name, fly in flights:
+        sim, result = fly()
+        sim.log.save(out / f"{name}.npz")
+        png = plot_log(sim.log, out / f"{name}.png", name)
+        print(f"{name}: {result}  -> {png}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mavquad", description="A Python SITL quadcopter that speaks MAVLink.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -49,6 +83,14 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
     bench.set_defaults(func=_cmd_bench)
     with_frame(sub.add_parser("frame", help="show a frame's operating point")).set_defaults(func=_cmd_frame)
+    plot = sub.add_parser("plot", help="draw a flight log's path, altitude and attitude as PNG")
+    plot.add_argument("log", help="flight log (.npz) written by a simulation")
+    plot.add_argument("--out", help="PNG file (default: the log's name with .png)")
+    plot.set_defaults(func=_cmd_plot)
+    goals = sub.add_parser("goals", help="fly seed 001's three flight goals in-process; write logs and plots")
+    goals.add_argument("--out", default="out/goals", help="folder for the logs and plots")
+    goals.add_argument("--hover-seconds", type=float, default=120.0, help="length of the goal-1 hover")
+    goals.set_defaults(func=_cmd_goals)
     return parser
 
 

@@ -86,6 +86,19 @@ class Simulation:
     def time(self) -> float:
         return self.plant.time
 
+    def close(self) -> None:
+        """Release the CAN buses (direct PWM holds nothing)."""
+        if self.esc_node is not None:
+            self.esc_node.close()
+            self.esc_out.close()
+            self.esc_node = None
+
+    def __enter__(self) -> "Simulation":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
     @property
     def now_us(self) -> int:
         return self.plant.steps * self._step_us

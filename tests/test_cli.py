@@ -37,3 +37,21 @@ def test_bench_prints_plant_speed():
     out = _mavquad("bench", "--seconds", "1")
     assert out.returncode == 0, out.stderr
     assert "plant step (compiled kernel)" in out.stdout and "real-time factor" in out.stdout
+
+
+def test_goals_write_logs_that_plot_reads(tmp_path):
+    out = _mavquad("goals", "--out", str(tmp_path), "--hover-seconds", "5", timeout=600)
+    assert out.returncode == 0, out.stderr
+    for name in ("goal1_hover_1m", "goal2_circle_2m_orbit", "goal2_circle_2m_mission", "goal3_manoeuvre"):
+        assert (tmp_path / f"{name}.npz").stat().st_size > 1000
+        assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert name in out.stdout
+    replot = _mavquad("plot", str(tmp_path / "goal3_manoeuvre.npz"), "--out", str(tmp_path / "again.png"))
+    assert replot.returncode == 0 and (tmp_path / "again.png").stat().st_size > 10000
+
+
+def test_plot_refuses_a_file_that_is_not_a_log(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a numpy archive")
+    out = _mavquad("plot", str(bad))
+    assert out.returncode == 2 and "cannot read flight log" in out.stderr and "Traceback" not in out.stderr

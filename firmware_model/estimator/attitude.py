@@ -6,18 +6,21 @@ Why a complementary filter and not a quaternion EKF: the gyro integrates the
 attitude; the accelerometer and magnetometer only pull slowly against the
 gyro bias and the drift. Two fixed gains per reference (P for the attitude,
 I for the bias) give that in ~40 float operations a sample, where even a
-small EKF needs a 6x6 covariance update at 500 Hz, too slow in Python.
+small EKF needs a 6x6 covariance update at 500 Hz, too slow in Python; the
+one coupling that needs a covariance (tilt against GPS velocity) is left to
+the position filter's per-axis Kalman filters, which run at the GPS rate.
 
-Both corrections are applied as rotations in the world frame, and split:
-- tilt: the measured specific force rotated into NED is compared with the
-  expected one, (kinematic acceleration - gravity). Only the world x and y
-  components of the error are kept, so the accelerometer never turns the
-  heading. The caller supplies the kinematic acceleration when it knows it
-  (GPS-aided position filter); a multicopter's accelerometer reads rotor
-  drag and thrust, not gravity, so assuming zero acceleration in forward
-  flight tilts the estimate. The correction is de-weighted when |specific
-  force| departs from the expected magnitude (g when unaided): the reference
-  is least trustworthy while manoeuvring.
+Corrections are rotations in the world frame, split by axis:
+- tilt, without GPS (`level`): the measured specific force rotated into NED
+  is pulled onto straight up (gravity). Only the world x and y components of
+  the error are used, so the accelerometer never turns the heading. The pull
+  fades out as |specific force| departs from g: manoeuvring, the reference is
+  wrong.
+- tilt, with GPS: a multicopter's accelerometer reads thrust and rotor drag,
+  not gravity, so levelling on it tilts the estimate in forward flight.
+  Instead the position filter reads the horizontal acceleration error that
+  the GPS velocity reveals as tilt and hands it over (`correct_tilt`), as an
+  error-state filter resets its attitude error; the gyro bias learns from it.
 - heading: the magnetometer is rotated into NED and only the angle of its
   horizontal part is used, against the declination of the given Earth field,
   as a rotation about world down. So magnetic inclination and vertical
@@ -48,7 +51,7 @@ class AttitudeParams:
     tilt_i: float = 0.05  # 1/s^2, ATT_W_GYRO_BIAS: accelerometer pull on the gyro bias
     aided_bias_gain: float = 0.2  # 1/s: gyro bias learnt from tilt corrections found by the position filter
     heading_p: float = 0.5  # rad/s per rad, ATT_W_MAG
-    heading_i: float = 0.02  # 1/s^2: magnetometer pull on the gyro bias
+    heading_i: float = 0.03  # 1/s^2: magnetometer pull on the gyro bias
     accel_band: float = 0.2  # fraction of g: the tilt correction fades to zero at this |f| mismatch
     align_time: float = 0.2  # s of samples averaged for the initial alignment
     still_rate: float = 0.05  # rad/s: below this (every sample) the alignment takes the mean gyro as bias
@@ -65,7 +68,8 @@ class AttitudeEstimator:
     """Gyro + accelerometer + magnetometer -> attitude, gyro bias, corrected body rates."""
 
     def __init__(self, mag_field_ned: Vec3, params: AttitudeParams = AttitudeParams()):
-        """mag_field_ned: the Earth field at the origin, NED, gauss (only its declination is used)."""
+        """mag_field_ned: the Earth field at the origin, NED, gauss: its declination is the heading reference,
+        its horizontal strength the yardstick for a disturbed reading."""
         self.params = params
         self.declination = math.atan2(mag_field_ned[1], mag_field_ned[0])  # rad, east of true north
         self._mag_horizontal = math.hypot(mag_field_ned[0], mag_field_ned[1])  # gauss
@@ -77,8 +81,6 @@ class AttitudeEstimator:
         self.time = math.nan  # s, of the last IMU sample
         self.tilt_residual = 0.0  # rad, low-passed angle between the measured specific force and straight up
         self.heading_residual = 0.0  # rad, low-passed |heading error| seen by the magnetometer
-        # rad, world x and y: the rotation the accelerometer levelling applied in the last IMU update.
-        self.tilt_correction = (0.0, 0.0)
         self._last_mag_time = math.nan
         # Alignment sums: specific force, rate, field, counts, first time, largest rate seen.
         self._sum_f = [0.0, 0.0, 0.0]
@@ -118,7 +120,6 @@ class AttitudeEstimator:
         weight = 1.0 - abs(norm_f - GRAVITY) / (p.accel_band * GRAVITY)
         bx, by, bz = self.gyro_bias
         cx = cy = cz = 0.0
-        self.tilt_correction = (0.0, 0.0)
         if weight > 0.0:
             # World-frame rotation axis taking the measured specific force onto straight up, (0, 0, -g):
             # f x (0, 0, -1) / |f|, whose z component is zero (the accelerometer never turns the heading).
@@ -139,8 +140,6 @@ class AttitudeEstimator:
                 cx *= kp
                 cy *= kp
                 cz *= kp
-                kp *= dt
-                self.tilt_correction = (kp * ex, kp * ey)
         gx = sample.gyro[0] - bx
         gy = sample.gyro[1] - by
         gz = sample.gyro[2] - bz

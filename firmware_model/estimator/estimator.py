@@ -4,10 +4,11 @@ Frames: NED about the origin (home) for position, velocity and acceleration;
 body FRD for rates and gyro bias; attitude q = (w, x, y, z) body -> world.
 Time is the sample timestamps' only: nothing here reads a clock.
 
-The attitude filter's tilt reference is the position filter's acceleration
-estimate while GPS aids the horizontal channels (so forward flight, where
-the accelerometer reads rotor drag rather than gravity, does not tilt the
-estimate), and zero acceleration otherwise.
+Tilt: until the GPS has aided the horizontal filter for `tilt_aiding_delay`,
+and whenever gps_ok drops, the attitude filter levels on gravity. Once
+aided, levelling stops (in forward flight the accelerometer reads rotor
+drag, not gravity): after each fix the horizontal acceleration error the GPS
+revealed is handed to the attitude filter as a tilt correction.
 """
 
 from __future__ import annotations
@@ -30,8 +31,9 @@ Quat = tuple[float, float, float, float]
 @dataclass(frozen=True, slots=True)
 class EstimatorParams:
     gps_timeout: float = 1.0  # s without a GPS sample before gps_ok drops (the GPS-loss failsafe's input)
+    tilt_aiding_delay: float = 2.0  # s of unbroken fixes before the position filter's bias is trusted as tilt
     dead_reckoning_timeout: float = 5.0  # s, EKF2_NOAID_TOUT: horizontal position stays valid this long unaided
-    converge_time: float = 1.0  # s after alignment before the attitude may count as converged
+    converge_time: float = 0.8  # s after alignment before the attitude may count as converged
     converge_tilt: float = math.radians(1.0)  # rad, low-passed tilt correction residual limit
     converge_heading: float = math.radians(3.0)  # rad, low-passed heading correction residual limit
     converge_eph: float = 1.0  # m, horizontal accuracy needed once GPS is in use
@@ -60,7 +62,7 @@ class EstimatorState:
     altitude_valid: bool  # barometer in use
     local_position_valid: bool  # GPS-referenced, and unaided for less than the dead-reckoning timeout
     global_position_valid: bool  # local position valid and eph below the global limit
-    converged: bool  # filters settled: the pre-arm check
+    converged: bool  # settled at rest: the pre-arm check (manoeuvres clear it: its tilt check reads gravity)
     gps_ok: bool  # a GPS fix arrived within gps_timeout
 
 
@@ -70,9 +72,12 @@ class _GpsWatch:
     def __init__(self, timeout: float):
         self.timeout = timeout
         self.last_fix = math.nan
+        self.ok_since = math.nan  # s, first fix of the current unbroken run
 
     def saw(self, sample: GpsSample) -> None:
         if sample.fix_type >= 3:
+            if not self.ok(sample.time):
+                self.ok_since = sample.time
             self.last_fix = sample.time
 
     def ok(self, now: float) -> bool:
@@ -84,12 +89,14 @@ class Estimator:
 
     def __init__(self, home: Home, mag_field_ned: Vec3 | None = None, params: EstimatorParams = EstimatorParams(),
                  attitude_params: AttitudeParams = AttitudeParams(),
-                 position_params: PositionParams = PositionParams()):
+                 position_params: PositionParams = PositionParams(), starts_at_origin: bool = True):
         """home: the NED origin. mag_field_ned: Earth field there (gauss, NED); by default the World
-        Magnetic Model's at home."""
+        Magnetic Model's at home. starts_at_origin: the vehicle boots at rest on the ground at home, so the
+        first barometer reading is height zero; False for a start elsewhere (in the air)."""
         self.params = params
-        self.attitude = AttitudeEstimator(mag_field_ned or home.magnetic_field(), attitude_params)
-        self.position = PositionEstimator(home, position_params)
+        self.attitude = AttitudeEstimator(home.magnetic_field() if mag_field_ned is None else mag_field_ned,
+                                          attitude_params)
+        self.position = PositionEstimator(home, position_params, starts_at_origin)
         self._gps = _GpsWatch(params.gps_timeout)
         self._time = math.nan
         self._handlers = {ImuSample: self._on_imu, MagSample: self.attitude.update_mag,
@@ -104,21 +111,21 @@ class Estimator:
             raise TypeError(f"not a sensor sample: {type(sample).__name__}") from None
         handler(sample)
 
+    def _tilt_aided(self, now: float) -> bool:
+        gps = self._gps
+        return (gps.ok(now) and now - gps.ok_since >= self.params.tilt_aiding_delay
+                and self.position.horizontal_initialised)
+
     def _on_imu(self, sample: ImuSample) -> None:
         self._time = sample.time
-        position = self.position
-        aided = position.horizontal_initialised and self._gps.ok(sample.time)
         attitude = self.attitude
-        f_ned = attitude.update_imu(sample, level=not aided)
+        f_ned = attitude.update_imu(sample, level=not self._tilt_aided(sample.time))
         if attitude.aligned:
-            position.predict(sample.time, f_ned)
-            if not aided:
-                cx, cy = attitude.tilt_correction
-                position.rotate_bias((cx, cy, 0.0), f_ned)
+            self.position.predict(sample.time, f_ned)
 
     def _on_gps(self, sample: GpsSample) -> None:
         self._gps.saw(sample)
-        if self.attitude.aligned and self.position.fuse_gps(sample):
+        if self.attitude.aligned and self.position.fuse_gps(sample) and self._tilt_aided(sample.time):
             # The horizontal acceleration error the fix revealed is tilt error: move it into the attitude.
             rotation = self.position.tilt_from_bias()
             self.attitude.correct_tilt(rotation)

@@ -21,9 +21,19 @@ fused as a measurement of the current state through the back-propagated
 measurement row H F(-lag) (F the state transition over the lag). The mean is
 exact for this linear model; the process noise over the lag is neglected.
 
-Barometer: pressure -> altitude by the inverse ISA troposphere; its offset is
-a state, zero at first (the vehicle starts at the origin's altitude) and
-learnt against the GPS altitude once there is a fix.
+Tilt: a small attitude error turns gravity into a horizontal acceleration
+error, which the GPS velocity reveals in the horizontal bias states. After
+each fix `tilt_from_bias` reads that bias as a rotation for the attitude
+filter, and `rotate_bias` then moves the bias with that rotation (to zero
+horizontally), so that the acceleration estimate stays continuous.
+
+Height: the barometer is the reference (as PX4's EKF2_HGT_REF = baro):
+pressure -> altitude by the inverse ISA troposphere, plus an offset state.
+A vehicle that boots at rest at the origin (PX4 puts its origin there) takes
+its first readings as height zero; one that starts elsewhere takes the ISA
+altitude as it is until the first fix, then sets the offset against that
+fix's altitude. After that GPS altitude, weighted far below the baro (it
+wanders by decimetres over a minute), only trims the offset slowly.
 """
 
 from __future__ import annotations
@@ -46,14 +56,18 @@ _WGS84_E2 = 6.69437999014e-3  # first eccentricity squared
 class PositionParams:
     """Noise model and limits (named after PX4's EKF2_* parameters where one exists)."""
 
-    accel_noise: float = 0.1  # m/s^2/sqrt(Hz), EKF2_ACC_NOISE: incl. attitude error seen as acceleration
-    accel_bias_noise: float = 0.01  # m/s^3/sqrt(Hz), EKF2_ACC_B_NOISE: how fast the bias may wander
-    baro_offset_noise: float = 0.005  # m/sqrt(s): random walk of the baro offset
-    gps_position_noise: float = 0.2  # m, EKF2_GPS_P_NOISE: floor on the fix's eph / epv
-    gps_velocity_noise: float = 0.1  # m/s, EKF2_GPS_V_NOISE
-    baro_noise: float = 0.3  # m, EKF2_BARO_NOISE
+    accel_noise: float = 0.05  # m/s^2/sqrt(Hz), EKF2_ACC_NOISE: N, E, incl. attitude error seen as acceleration
+    vertical_accel_noise: float = 0.01  # m/s^2/sqrt(Hz): down, where a small tilt error hardly shows
+    accel_bias_noise: float = 0.03  # m/s^3/sqrt(Hz), EKF2_ACC_B_NOISE: how fast the bias may wander (N, E:
+    # mostly tilt error, g times the gyro bias error)
+    vertical_accel_bias_noise: float = 0.003  # m/s^3/sqrt(Hz): the same for down, the sensor's bias alone
+    baro_offset_noise: float = 0.001  # m/sqrt(s): random walk of the baro offset (weather, temperature)
+    gps_position_noise: float = 0.2  # m, EKF2_GPS_P_NOISE: floor on the fix's eph
+    gps_height_noise: float = 3.0  # m: floor on the fix's epv: GPS altitude only trims the baro offset slowly
+    gps_velocity_noise: float = 0.05  # m/s, EKF2_GPS_V_NOISE
+    baro_noise: float = 0.15  # m, EKF2_BARO_NOISE
     initial_velocity_sigma: float = 0.5  # m/s
-    initial_bias_sigma: float = 0.2  # m/s^2
+    initial_bias_sigma: float = 0.1  # m/s^2
     initial_baro_offset_sigma: float = 1.0  # m
     history_length: int = 256  # IMU samples kept for delayed fusion (0.5 s at 500 Hz)
     covariance_period: float = 0.05  # s between covariance propagations without a fusion
@@ -123,21 +137,27 @@ def _back(dp: float, dv: float, db: float, tau: float) -> tuple[float, float]:
 class PositionEstimator:
     """IMU-predicted, GPS- and baro-corrected position and velocity (NED about the origin)."""
 
-    def __init__(self, origin: Home, params: PositionParams = PositionParams()):
+    def __init__(self, origin: Home, params: PositionParams = PositionParams(), starts_at_origin: bool = True):
+        """starts_at_origin: the vehicle boots at rest on the ground at the origin (down = 0 there)."""
         self.origin = origin
         self.params = params
+        self.starts_at_origin = starts_at_origin
+        self._height_referenced = starts_at_origin  # the baro offset is known: at the ground, or from a fix
         p = params
-        qa, qb = p.accel_noise ** 2, p.accel_bias_noise ** 2
+        qa = p.accel_noise ** 2
         self._cov_h = _AxisCovariance((p.gps_position_noise ** 2, p.initial_velocity_sigma ** 2,
-                                       p.initial_bias_sigma ** 2), qa, qb)
+                                       p.initial_bias_sigma ** 2), qa, p.accel_bias_noise ** 2)
         self._cov_v = _AxisCovariance((1.0, p.initial_velocity_sigma ** 2, p.initial_bias_sigma ** 2,
-                                       p.initial_baro_offset_sigma ** 2), qa, qb, p.baro_offset_noise ** 2)
+                                       p.initial_baro_offset_sigma ** 2), p.vertical_accel_noise ** 2,
+                                      p.vertical_accel_bias_noise ** 2,
+                                      p.baro_offset_noise ** 2)
         self.time = math.nan  # s, of the last IMU sample
         self.acceleration: Vec3 = (0.0, 0.0, 0.0)  # m/s^2 NED, bias-corrected
         self.specific_force: Vec3 = (0.0, 0.0, -GRAVITY)  # m/s^2 NED, the last prediction input
         self.horizontal_initialised = False  # by the first GPS fix
         self.vertical_initialised = False  # by the first barometer sample
         self.last_horizontal_fusion = math.nan  # s, sample time of the last GPS fusion
+        self._fix_eph = 0.0  # m, of the last fix fused
         self._pn = self._vn = self._bn = 0.0
         self._pe = self._ve = self._be = 0.0
         self._pd = self._vd = self._bd = self._od = 0.0
@@ -170,14 +190,11 @@ class PositionEstimator:
         return self._bn, self._be, self._bd
 
     @property
-    def baro_offset(self) -> float:
-        """m: the barometer's down reading minus the true down position."""
-        return self._od
-
-    @property
     def eph(self) -> float:
-        """m, 1-sigma horizontal position uncertainty (per axis)."""
-        return math.sqrt(self._cov_h.P[0][0])
+        """m, 1-sigma horizontal position uncertainty (per axis). Never below the last fix's own eph:
+        averaging fixes beats their white noise but not the receiver's slow wander, which the
+        filter models as white."""
+        return math.sqrt(max(self._cov_h.P[0][0], self._fix_eph ** 2))
 
     @property
     def epv(self) -> float:
@@ -247,14 +264,21 @@ class PositionEstimator:
         z = self.origin.alt - isa_altitude(sample.pressure)
         if not self.vertical_initialised:
             self.vertical_initialised = True
-            s = self.params.initial_baro_offset_sigma ** 2
-            # All the uncertainty is the offset: the position error is minus the offset error.
+            p = self.params
             P = self._cov_v.P
             for row in P:
                 row[0] = row[3] = 0.0
-            P[0] = [s + self.params.baro_noise ** 2, 0.0, 0.0, -s]
-            P[3] = [-s, 0.0, 0.0, s]
-            self._apply(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, z - self._pd, -self._vd, 0.0, -self._od)
+            if self.starts_at_origin:
+                # Down is 0 here: the reading is all offset, known to one sample's noise.
+                P[0] = [1e-4, 0.0, 0.0, 0.0]
+                P[3] = [0.0, 0.0, 0.0, p.baro_noise ** 2]
+                self._apply(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -self._pd, -self._vd, 0.0, z - self._od)
+            else:
+                # The ISA altitude as it is: all the uncertainty is the offset, the position's is minus it.
+                s = p.initial_baro_offset_sigma ** 2
+                P[0] = [s + p.baro_noise ** 2, 0.0, 0.0, -s]
+                P[3] = [-s, 0.0, 0.0, s]
+                self._apply(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, z - self._pd, -self._vd, 0.0, -self._od)
             return
         self._propagate()
         k = self._cov_v.update((1.0, 0.0, 0.0, 1.0), self.params.baro_noise ** 2)
@@ -300,8 +324,20 @@ class PositionEstimator:
                 ce[i] += k[i] * ye
             self._apply(cn[0], cn[1], cn[2], ce[0], ce[1], ce[2], 0.0, 0.0, 0.0, 0.0)
         self.last_horizontal_fusion = sample.time
-        if self.vertical_initialised:
-            k = self._cov_v.update((1.0, -lag, -0.5 * lag * lag, 0.0), max(sample.epv, p.gps_position_noise) ** 2)
+        self._fix_eph = sample.eph
+        if self.vertical_initialised and not self._height_referenced:
+            # The baro offset against this first fix's altitude (carried forward over the lag).
+            self._height_referenced = True
+            P = self._cov_v.P
+            for row in P:
+                row[0] = row[3] = 0.0
+            s = max(sample.epv, p.gps_position_noise) ** 2
+            P[0] = [s, 0.0, 0.0, -s]
+            P[3] = [-s, 0.0, 0.0, s]
+            shift = d - pd
+            self._apply(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, shift, 0.0, 0.0, -shift)
+        elif self.vertical_initialised:
+            k = self._cov_v.update((1.0, -lag, -0.5 * lag * lag, 0.0), max(sample.epv, p.gps_height_noise) ** 2)
             y = d - pd
             cd = [ki * y for ki in k]
             _, bvd = _back(cd[0], cd[1], cd[2], -lag)

@@ -89,6 +89,15 @@ class MissionExecutor:
                 return i
         return None
 
+    @property
+    def kind(self) -> str:
+        """What the current item is doing: takeoff, waypoint, turns, loiter, land, rtl, delay, ..."""
+        return self._task_kind
+
+    @property
+    def circling(self) -> bool:
+        return isinstance(self._task, Orbit) and self._task.on_circle
+
     # -- item sequencing ------------------------------------------------------------------
     def _advance(self, s: NavState) -> None:
         self.seq += 1
@@ -105,6 +114,13 @@ class MissionExecutor:
         self._task, self._task_kind = None, ""
         self._hold = Hold(s, self.settings.accel)
         self.events.append(("complete", self.seq))
+
+    def _after_end(self, s: NavState, dt: float) -> TrajectorySetpoint:
+        """Once complete: hold at the last point, or stay down if the mission ended in a landing."""
+        if self.landed_at_end:
+            return TrajectorySetpoint(position=(s.position[0], s.position[1], math.nan),
+                                      velocity=(0.0, 0.0, self.settings.land.crawl), yaw=s.yaw)
+        return self._hold.update(s, dt)
 
     def _reached(self) -> None:
         if not self._reached_sent:
@@ -185,7 +201,7 @@ class MissionExecutor:
     # -- the cycle ------------------------------------------------------------------------
     def update(self, s: NavState, dt: float) -> TrajectorySetpoint:
         if self.state is not MissionState.ACTIVE:
-            return self._hold.update(s, dt)
+            return self._after_end(s, dt)
         kind, st = self._task_kind, self.settings
         if kind == "pre-takeoff":
             sp = self._task.update(s, dt, st.altitude_radius)

@@ -43,6 +43,10 @@ class Orbit:
     def done(self) -> bool:
         return self.circle.done
 
+    @property
+    def on_circle(self) -> bool:
+        return self._approach is None or self._approach.done
+
     def set_speed(self, speed: float) -> None:
         self.circle.set_speed(abs(speed))
 

@@ -107,6 +107,12 @@ class Plant:
         self.x[dyn.ROTOR + self.n_rotors] = 3600.0 * ampere_hours
 
     def step(self, steps: int = 1) -> None:
+        if steps < self._until_wind:  # the common case in lock-step: no wind update inside
+            dyn.advance(self.x, self.duty, self.driven, self.wind.velocity, *self._args,
+                        self.dt, steps, self.contact, self._scratch_aux)
+            self.steps += steps
+            self._until_wind -= steps
+            return
         while steps > 0:
             n = min(steps, self._until_wind)
             dyn.advance(self.x, self.duty, self.driven, self.wind.velocity, *self._args,

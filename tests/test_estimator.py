@@ -1,0 +1,312 @@
+"""The estimator against the real plant and sensors: it sees only samples, the test compares with truth.
+
+Open loop the quad flips within ~2 s even for +-3 us of differential PWM (nothing restores its
+attitude), so the flying tests hold it with `_stabilise`, a small PD loop on the plant's TRUTH that
+stands in for the flight controller. The estimator never sees that truth.
+
+Error floors the estimator cannot beat (nothing in these flights makes them observable): the
+accelerometer's turn-on bias tilts the estimate by |bias_xy| / g (0.3 to 0.9 deg for the frame's
+0.05 m/s^2), and the magnetometer's hard-iron residual and that tilt (through the ~65 deg magnetic
+inclination) turn the heading by up to ~2.5 deg. The fixed thresholds are checked on seeds whose
+floors are below them; the tilt is also checked against its floor on other seeds.
+"""
+
+import math
+import time
+
+import pytest
+
+from firmware_model.estimator import Estimator, IdealEstimator, PositionEstimator, isa_altitude
+from mavquad.analysis.trim import hover_trim
+from mavquad.conventions import GRAVITY, euler_to_quat, quat_angle_between, quat_to_euler, rotate_body_to_world
+from mavquad.geo import Home
+from mavquad.plant.plant import Plant
+from mavquad.plant.sensors import BaroSample, GpsSample, ImuSample, SensorSuite, isa_pressure
+
+HOME = Home()
+# PWM sign per motor (PX4 quad X order: front-right ccw, rear-left ccw, front-left cw, rear-right cw)
+# for a positive roll (right down), pitch (nose up) and yaw (nose right) torque.
+_ROLL, _PITCH, _YAW = (-1.0, 1.0, 1.0, -1.0), (1.0, -1.0, 1.0, -1.0), (1.0, 1.0, -1.0, -1.0)
+
+
+def _stabilise(truth, hover_pwm, roll_sp, pitch_sp, yaw_sp, height_sp):
+    """PD on the TRUE attitude and height (us of PWM per rad, per rad/s, per m, per m/s)."""
+    roll, pitch, yaw = truth.euler
+    p, q, r = truth.rates
+    yaw_error = math.atan2(math.sin(yaw_sp - yaw), math.cos(yaw_sp - yaw))
+    u_roll = 30.0 * (roll_sp - roll) - 8.0 * p
+    u_pitch = 30.0 * (pitch_sp - pitch) - 8.0 * q
+    u_yaw = 80.0 * yaw_error - 40.0 * r
+    u_z = (25.0 * (truth.position[2] + height_sp) + 35.0 * truth.velocity[2]) / (math.cos(roll) * math.cos(pitch))
+    return [hover_pwm + u_z + u_roll * a + u_pitch * b + u_yaw * c for a, b, c in zip(_ROLL, _PITCH, _YAW)]
+
+
+class _Flight:
+    """Plant + sensors + estimator in lock-step at the plant's 1 kHz; records (truth, estimate) per IMU sample."""
+
+    def __init__(self, frame, seed, *, airborne, setpoints=None, noise=True, **plant_kwargs):
+        self.trim = hover_trim(frame)
+        self.plant = Plant(frame, rotor_speed=self.trim.rotor_speed if airborne else 0.0, **plant_kwargs)
+        self.sensors = SensorSuite(frame, self.plant, HOME, seed=seed, noise=noise)
+        self.estimator = Estimator(HOME, HOME.magnetic_field(), starts_at_origin=not airborne)
+        self.setpoints = setpoints
+        self.records = []  # (truth, estimate) at every IMU sample
+        self.gps = []  # delivered GpsSample
+        self.truth_position = {}  # plant step -> true NED position, for the GPS's own error
+        self.imu_cost = []  # s per Estimator.update(ImuSample)
+
+    def run(self, seconds):
+        plant, sensors, estimator = self.plant, self.sensors, self.estimator
+        for _ in range(round(seconds / plant.dt)):
+            if self.setpoints is not None:
+                truth = plant.truth()
+                plant.set_pwm(_stabilise(truth, self.trim.pwm, *self.setpoints(plant.time, truth)))
+            plant.step(1)
+            self.truth_position[plant.steps] = plant.kinematics()[0]
+            for sample in sensors.poll(plant):
+                if isinstance(sample, ImuSample):
+                    t0 = time.perf_counter()
+                    estimator.update(sample)
+                    self.imu_cost.append(time.perf_counter() - t0)
+                    self.records.append((plant.truth(), estimator.state()))
+                else:
+                    estimator.update(sample)
+                    if isinstance(sample, GpsSample):
+                        self.gps.append(sample)
+        return self
+
+    def after(self, t):
+        return [(tr, st) for tr, st in self.records if tr.time >= t]
+
+
+def _tilt_error(q_est, q_true):
+    """rad between the estimated and the true body z axis (roll and pitch error, heading excluded)."""
+    a, b = rotate_body_to_world(q_est, (0.0, 0.0, 1.0)), rotate_body_to_world(q_true, (0.0, 0.0, 1.0))
+    return math.acos(max(-1.0, min(1.0, a[0] * b[0] + a[1] * b[1] + a[2] * b[2])))
+
+
+def _heading_error(q_est, q_true):
+    d = quat_to_euler(q_est)[2] - quat_to_euler(q_true)[2]
+    return math.atan2(math.sin(d), math.cos(d))
+
+
+def _rms(values):
+    values = list(values)
+    return math.sqrt(sum(v * v for v in values) / len(values))
+
+
+def _tilt_floor(sensors):
+    bx, by, _ = sensors.imu.accel_bias
+    return math.hypot(bx, by) / GRAVITY
+
+
+def _true_tilt(truth):
+    return math.acos(max(-1.0, min(1.0, rotate_body_to_world(truth.attitude, (0.0, 0.0, 1.0))[2])))
+
+
+# --- (a) on the ground --------------------------------------------------------------------------
+
+def test_on_the_ground_it_aligns_fast_and_converges(frame):
+    flight = _Flight(frame, seed=7, airborne=False).run(10.0)
+    truth, est = flight.records[-1]
+    first_converged, truth_1s, est_1s = next((st.time, tr, st) for tr, st in flight.records if st.converged)
+    assert first_converged < 1.05
+    assert math.degrees(_tilt_error(est_1s.attitude, truth_1s.attitude)) < 0.5
+    assert abs(math.degrees(_heading_error(est_1s.attitude, truth_1s.attitude))) < 2.0
+    assert est.converged and est.attitude_valid and est.altitude_valid and est.gps_ok
+    assert est.local_position_valid and est.global_position_valid
+    last_5s = flight.after(5.0)
+    assert math.degrees(_rms(_tilt_error(st.attitude, tr.attitude) for tr, st in last_5s)) < 0.5
+    assert math.degrees(max(abs(_heading_error(st.attitude, tr.attitude)) for tr, st in last_5s)) < 2.0
+    assert max(math.dist(st.position, tr.position) for tr, st in last_5s) < 0.3
+    assert math.hypot(*est.velocity) < 0.1
+    assert est.eph < 0.5 and est.epv < 0.5
+    # The alignment took the still gyro's mean: the bias is known to a fraction of its 3e-3 rad/s.
+    assert math.dist(est.gyro_bias, flight.sensors.imu.gyro_bias) < 1e-3
+    # Global position: the estimate's lat/lon/alt is the same point as its NED position.
+    n, e, d = HOME.to_ned(est.lat, est.lon, est.alt)
+    assert math.dist((n, e, d), est.position) < 0.01
+    assert est.altitude_amsl == est.alt
+
+
+@pytest.mark.parametrize("seed", [1, 2, 4])
+def test_on_the_ground_the_tilt_error_is_the_accelerometer_bias_floor(frame, seed):
+    flight = _Flight(frame, seed=seed, airborne=False).run(10.0)
+    floor = _tilt_floor(flight.sensors)
+    tilt = [_tilt_error(st.attitude, tr.attitude) for tr, st in flight.after(5.0)]
+    assert abs(sum(tilt) / len(tilt) - floor) < math.radians(0.1)
+    assert max(tilt) < floor + math.radians(0.4)
+
+
+# --- (b) in the air -----------------------------------------------------------------------------
+
+def _manoeuvres(t, truth):
+    """Ramped-in attitude sinusoids (+-5 deg roll, +-4 deg pitch, +-20 deg yaw) and +-1 m of height."""
+    ramp = min(1.0, t / 3.0)
+    d = math.radians
+    return (ramp * d(5.0) * math.sin(2 * math.pi * t / 7.0), ramp * d(4.0) * math.sin(2 * math.pi * t / 5.0 + 1.0),
+            ramp * d(20.0) * math.sin(2 * math.pi * t / 11.0), 20.0 + math.sin(2 * math.pi * t / 8.0))
+
+
+def test_in_the_air_it_tracks_a_manoeuvring_flight(frame):
+    flight = _Flight(frame, seed=3, airborne=True, setpoints=_manoeuvres, position=(0.0, 0.0, -20.0)).run(20.0)
+    assert max(_true_tilt(tr) for tr, _ in flight.records) < math.radians(30.0)
+    # It did move: metres, and ~1 m/s.
+    assert max(math.hypot(tr.position[0], tr.position[1]) for tr, _ in flight.records) > 2.0
+    assert max(math.hypot(tr.velocity[0], tr.velocity[1]) for tr, _ in flight.records) > 0.8
+    settled = flight.after(3.0)
+    assert all(st.attitude_valid and st.gps_ok and st.local_position_valid for _, st in settled)
+    tilt = _rms(_tilt_error(st.attitude, tr.attitude) for tr, st in settled)
+    heading = _rms(_heading_error(st.attitude, tr.attitude) for tr, st in settled)
+    position = _rms(math.dist(st.position, tr.position) for tr, st in settled)
+    velocity = _rms(math.dist(st.velocity, tr.velocity) for tr, st in settled)
+    rates = _rms(math.dist(st.rates, tr.rates) for tr, st in settled)
+    assert math.degrees(tilt) < 1.0
+    assert math.degrees(heading) < 2.0
+    assert position < 0.5
+    assert velocity < 0.2
+    assert rates < 0.01  # rad/s: gyro noise ~3.4e-3 per axis, bias removed
+    # The accuracy estimates are of the right size.
+    assert 0.02 < sum(st.eph for _, st in settled) / len(settled) < 0.5
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_in_the_air_the_tilt_error_stays_near_its_floor(frame, seed):
+    flight = _Flight(frame, seed=seed, airborne=True, setpoints=_manoeuvres, position=(0.0, 0.0, -20.0)).run(12.0)
+    tilt = _rms(_tilt_error(st.attitude, tr.attitude) for tr, st in flight.after(3.0))
+    assert tilt < _tilt_floor(flight.sensors) + math.radians(0.25)
+
+
+# --- (c) GPS latency ----------------------------------------------------------------------------
+
+_CRUISE_PITCH = -math.atan((0.15 + 0.02) / (0.82 * GRAVITY))  # rad: holds 1 m/s against quad_x's body drag
+
+
+def _cruise(t, truth):
+    """1 m/s north at 20 m: pitch by the drag trim plus a velocity P term, hold east and heading."""
+    vn, ve, _ = truth.velocity
+    return -0.05 * ve, _CRUISE_PITCH + 0.05 * (vn - 1.0), 0.0, 20.0
+
+
+@pytest.mark.parametrize("noise", [True, False])
+def test_a_steady_1_m_s_flight_shows_no_gps_latency_lag(frame, noise):
+    flight = _Flight(frame, seed=5, airborne=True, setpoints=_cruise, noise=noise, position=(0.0, 0.0, -20.0),
+                     velocity=(1.0, 0.0, 0.0), attitude=euler_to_quat(0.0, _CRUISE_PITCH, 0.0)).run(15.0)
+    window = flight.after(5.0)
+    assert all(abs(tr.velocity[0] - 1.0) < 0.05 for tr, _ in window)
+    along = sum(st.position[0] - tr.position[0] for tr, st in window) / len(window)
+    # The receiver's own slow error (its Gauss-Markov wander) is not lag: measure it at the fixes'
+    # measurement times, over the same window, and take it out.
+    steps = 1.0 / flight.plant.dt
+    fixes = [g for g in flight.gps if g.measured >= 5.0]
+    gps_along = sum(HOME.to_ned(g.lat, g.lon, g.alt)[0] - flight.truth_position[round(g.measured * steps)][0]
+                    for g in fixes) / len(fixes)
+    # An uncompensated 0.11 s latency would read -0.11 m here.
+    assert abs(along - gps_along) < (0.05 if noise else 0.005)
+
+
+def test_delayed_gps_fusion_is_exact_on_a_linear_trajectory():
+    """The position filter alone, exact inputs: a fix 0.11 s old is fused at its measurement time."""
+    estimator = PositionEstimator(HOME)
+    dt, latency, omega = 0.002, 0.11, 2.0 * math.pi / 5.0
+    pending, errors = [], []
+    for k in range(5001):
+        t = k * dt
+        p, v, a = math.sin(omega * t) + t, omega * math.cos(omega * t) + 1.0, -omega * omega * math.sin(omega * t)
+        estimator.predict(t, (a + 0.1, 0.0, -GRAVITY))  # 0.1 m/s^2 of accelerometer bias north
+        if k % 10 == 0:
+            estimator.fuse_baro(BaroSample(t, isa_pressure(HOME.alt)[0], 15.0))
+        if k % 50 == 0:
+            lat, lon, alt = HOME.to_geodetic(p, 0.0, 0.0)
+            pending.append(GpsSample(t + latency, t, lat, lon, alt, (v, 0.0, 0.0), 3, 12, 0.01, 0.01))
+        while pending and pending[0].time <= t + 1e-9:
+            assert estimator.fuse_gps(pending.pop(0))
+        if t >= 5.0:
+            errors.append((estimator.position[0] - p, estimator.velocity[0] - v, estimator.accel_bias[0] - 0.1))
+    assert max(abs(e[0]) for e in errors) < 0.005
+    assert max(abs(e[1]) for e in errors) < 0.005
+    assert max(abs(e[2]) for e in errors) < 0.01
+
+
+# --- (d) GPS loss -------------------------------------------------------------------------------
+
+def _hold(t, truth):
+    """Hold the origin at 20 m (position PD through the attitude)."""
+    (n, e, _), (vn, ve, _) = truth.position, truth.velocity
+    return -(0.03 * e + 0.1 * ve), 0.03 * n + 0.1 * vn, 0.0, 20.0
+
+
+def test_gps_loss_flips_gps_ok_after_1_s_and_the_estimate_carries_on(frame):
+    flight = _Flight(frame, seed=2, airborne=True, setpoints=_hold, position=(0.0, 0.0, -20.0)).run(8.0)
+    assert flight.records[-1][1].gps_ok
+    flight.sensors.gps.failed = True
+    last_fix = flight.gps[-1].time
+    flight.run(8.0)
+    assert flight.gps[-1].time == last_fix  # nothing arrived after the failure
+    for tr, st in flight.after(last_fix):
+        assert st.gps_ok == (st.time - last_fix <= 1.0)
+        assert st.local_position_valid == (st.time - last_fix <= 5.0)
+        assert st.attitude_valid and st.altitude_valid
+    truth, est = flight.records[-1]
+    assert est.time - last_fix > 7.5
+    assert math.degrees(_tilt_error(est.attitude, truth.attitude)) < 1.5
+    assert abs(est.position[2] - truth.position[2]) < 0.5  # baro
+    assert abs(est.velocity[2] - truth.velocity[2]) < 0.1
+    assert math.dist(est.velocity[:2], truth.velocity[:2]) < 0.3
+    assert math.dist(est.position[:2], truth.position[:2]) < 1.5
+    assert est.eph > 0.5  # and it knows it is dead reckoning
+    # The fix comes back: gps_ok at the first sample, and the position pulls in again.
+    flight.sensors.gps.failed = False
+    back = flight.plant.time
+    flight.run(4.0)
+    truth, est = flight.records[-1]
+    assert est.gps_ok and est.local_position_valid
+    assert math.dist(est.position, truth.position) < 0.5
+    assert max(_tilt_error(st.attitude, tr.attitude) for tr, st in flight.after(back)) < math.radians(1.0)
+
+
+# --- (e) determinism ----------------------------------------------------------------------------
+
+def test_same_seed_gives_identical_estimates(frame):
+    def states(seed):
+        flight = _Flight(frame, seed=seed, airborne=True, setpoints=_manoeuvres, position=(0.0, 0.0, -20.0))
+        return [st for _, st in flight.run(3.0).records]
+
+    first = states(11)
+    assert first == states(11)
+    assert first != states(12)
+
+
+# --- the task wrapper ---------------------------------------------------------------------------
+
+def test_imu_update_cost(frame):
+    flight = _Flight(frame, seed=1, airborne=False).run(2.0)
+    cost = sorted(flight.imu_cost)
+    assert cost[len(cost) // 2] < 15e-6  # median, s
+
+
+def test_unknown_samples_are_refused():
+    with pytest.raises(TypeError):
+        Estimator(HOME).update(object())
+
+
+def test_baro_altitude_inverts_the_isa():
+    for alt in (-100.0, 0.0, 488.0, 3000.0):
+        assert isa_altitude(isa_pressure(alt)[0]) == pytest.approx(alt, abs=1e-6)
+
+
+def test_ideal_estimator_reports_truth_and_watches_gps(frame):
+    trim = hover_trim(frame)
+    plant = Plant(frame, position=(1.0, 2.0, -20.0), rotor_speed=trim.rotor_speed)
+    plant.set_pwm([trim.pwm] * 4)
+    sensors = SensorSuite(frame, plant, HOME, seed=1)
+    ideal = IdealEstimator(plant.truth, HOME)
+    for _ in range(500):
+        plant.step(1)
+        for sample in sensors.poll(plant):
+            ideal.update(sample)
+    state, truth = ideal.state(), plant.truth()
+    assert state.position == truth.position and state.attitude == truth.attitude
+    assert state.gps_ok and state.converged
+    assert quat_angle_between(euler_to_quat(*state.euler), truth.attitude) < 1e-9
+    assert HOME.to_ned(state.lat, state.lon, state.alt) == pytest.approx(truth.position, abs=1e-6)
