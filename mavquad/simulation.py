@@ -76,7 +76,7 @@ class Simulation:
         self.autopilot = Autopilot(self.params, self.esc_out, liveness_scale=c.liveness_scale)
         self.log = FlightLog() if c.log else None
         self.failures: set[tuple[int, int]] = set()  # (FAILURE_UNIT, instance) currently injected
-        self._next_esc_telemetry = 0.0
+        self._esc_every = max(1, round(ESC_TELEMETRY_PERIOD_S * c.physics_rate))
         self._last_mode = None
         self._messages_logged = 0
         self._pulses = None
@@ -114,8 +114,7 @@ class Simulation:
             self.esc_node.poll(now, plant)
             self.esc_out.poll(now)
             ap.on_esc_telemetry(self.esc_out.telemetry())
-        elif now >= self._next_esc_telemetry:
-            self._next_esc_telemetry = now + ESC_TELEMETRY_PERIOD_S
+        elif plant.steps % self._esc_every == 0:
             ap.on_esc_telemetry(self._pwm_esc_telemetry())
         ap.tick(self.now_us)
         self._apply_outputs()
@@ -139,17 +138,37 @@ class Simulation:
         return tuple(EscTelemetry(time=now, esc_index=k, rpm=w * RAD_S_TO_RPM, voltage=voltage, current=i,
                                   temperature=25.0, error_count=0) for k, (w, i) in enumerate(zip(speeds, currents)))
 
-    def run_for(self, seconds: float) -> None:
-        for _ in range(round(seconds / self.plant.dt)):
+    def advance(self, steps: int) -> None:
+        """`steps` physics steps, integrating straight through those where nothing falls due.
+
+        The same flight, bit for bit, as calling `step()` that many times: the plant only
+        hears new commands when the flight controller writes them, and nothing else
+        happens between sensor samples and task deadlines."""
+        if self.esc_node is not None:  # the CAN bus is serviced on every step
+            for _ in range(steps):
+                self.step()
+            return
+        plant, ap, sensors, step_us = self.plant, self.autopilot, self.sensors, self._step_us
+        target = plant.steps + steps
+        while plant.steps < target:
+            now = plant.steps
+            tick = -(-ap.next_tick_us() // step_us)
+            log = now + LOG_PERIOD_STEPS - now % LOG_PERIOD_STEPS
+            esc = now + self._esc_every - now % self._esc_every
+            quiet = min(target, sensors.next_due_step, tick, log, esc) - now - 1
+            if quiet > 0:
+                plant.step(quiet)
             self.step()
+
+    def run_for(self, seconds: float) -> None:
+        self.advance(round(seconds / self.plant.dt))
 
     def run_until(self, condition: Callable[["Simulation"], bool], timeout: float, check_every: float = 0.02) -> bool:
         """Step until `condition(self)` holds (checked every `check_every` s); False on timeout."""
         end = self.time + timeout
         every = max(1, round(check_every / self.plant.dt))
         while self.time < end:
-            for _ in range(every):
-                self.step()
+            self.advance(every)
             if condition(self):
                 return True
         return False

@@ -105,16 +105,22 @@ class Mixer:
         for t, ky in zip(tilt, self._yaw):
             u = c + t
             if ky > 0.0:
-                y_hi = min(y_hi, (1.0 - u) / ky)
-                y_lo = max(y_lo, -u / ky)
+                a, b = (1.0 - u) / ky, -u / ky
             elif ky < 0.0:
-                y_hi = min(y_hi, -u / ky)
-                y_lo = max(y_lo, (1.0 - u) / ky)
+                a, b = -u / ky, (1.0 - u) / ky
+            else:
+                continue
+            if a < y_hi:
+                y_hi = a
+            if b > y_lo:
+                y_lo = b
         y = y_hi if y > y_hi else (y_lo if y < y_lo else y)
 
-        motors = tuple(
-            min(1.0, max(0.0, c + t + ky * y)) for t, ky in zip(tilt, self._yaw)
-        )
+        motors = []
+        for t, ky in zip(tilt, self._yaw):
+            m = c + t + ky * y
+            motors.append(0.0 if m < 0.0 else (1.0 if m > 1.0 else m))
+        motors = tuple(motors)
         tol = _SATURATION_TOLERANCE
         return MixerOutput(
             motors=motors,

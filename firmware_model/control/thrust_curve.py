@@ -52,8 +52,15 @@ class ThrustCurve:
         """Pulse widths (us) for every motor; all `pwm_disarmed` when not armed."""
         if not armed:
             return tuple(self.pwm_disarmed for _ in thrusts)
-        pwm = self.pwm
-        return tuple(pwm(t) for t in thrusts)
+        f, lin, lo, span = self._f, self._lin, self._pwm_min, self._pwm_span
+        if f < 1e-6:
+            return tuple(lo + span * (1.0 if t > 1.0 else (0.0 if t < 0.0 else t)) for t in thrusts)
+        lin2, f4 = lin * lin, 4.0 * f
+        out = []
+        for t in thrusts:  # throttle() inlined: this runs for every motor at the rate-loop rate
+            t = 1.0 if t > 1.0 else (0.0 if t < 0.0 else t)
+            out.append(lo + span * (2.0 * t / (lin + math.sqrt(lin2 + f4 * t))))
+        return tuple(out)
 
     def thrust(self, pwm_us: float) -> float:
         """The inverse: normalised thrust for a pulse width (us), 0 below pwm_min, 1 above pwm_max."""

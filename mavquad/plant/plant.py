@@ -95,8 +95,7 @@ class Plant:
 
     def set_pwm(self, pwm_us) -> None:
         esc = self.frame.esc
-        for k in range(self.n_rotors):
-            self.duty[k] = pwm_to_duty(float(pwm_us[k]), esc.pwm_min, esc.pwm_max)
+        self.duty[:] = [pwm_to_duty(float(p), esc.pwm_min, esc.pwm_max) for p in pwm_us[:self.n_rotors]]
 
     def set_motor_failed(self, index: int, failed: bool = True) -> None:
         """A failed motor's winding is open: it produces no torque and its rotor spins down."""

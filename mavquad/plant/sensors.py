@@ -197,6 +197,9 @@ class Gps(_Periodic):
             fix_type=3 if c.satellites >= 6 else 0, satellites=c.satellites, eph=eph, epv=epv)
         self._pending.append((plant.steps + self._latency_steps, sample))
 
+    def next_delivery(self) -> int:
+        return self._pending[0][0] if self._pending else 1 << 62
+
     def deliver(self, step: int) -> GpsSample | None:
         if self._pending and self._pending[0][0] <= step:
             return self._pending.popleft()[1]
@@ -212,9 +215,13 @@ class SensorSuite:
         self.mag = Mag(frame, plant, home, seed, noise)
         self.gps = Gps(frame, plant, home, seed, noise)
         self.battery = _Periodic(100.0, plant)
+        self.next_due_step = 0  # the first physics step at which anything falls due
 
     def poll(self, plant: Plant) -> list:
-        step, out = plant.steps, []
+        step = plant.steps
+        if step < self.next_due_step:
+            return _NOTHING
+        out = []
         if self.imu.due(step):
             out.append(self.imu.sample(plant))
         if self.baro.due(step):
@@ -229,4 +236,9 @@ class SensorSuite:
         if self.battery.due(step):
             voltage, current, used, _, _ = plant.electrical()
             out.append(BatterySample(plant.time, voltage, current, used))
+        self.next_due_step = min(self.imu.next_step, self.baro.next_step, self.mag.next_step, self.gps.next_step,
+                             self.battery.next_step, self.gps.next_delivery())
         return out
+
+
+_NOTHING: tuple = ()
