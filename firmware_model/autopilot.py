@@ -15,7 +15,7 @@ The interface the MAVLink layer drives: `handle_command`, `set_offboard`,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -349,8 +349,6 @@ class Autopilot:
         g = self.params.get
         fence = self.geofence
         if fence.max_horizontal_distance != g("GF_MAX_HOR_DIST") or fence.max_altitude != g("GF_MAX_VER_DIST"):
-            from dataclasses import replace
-
             self.geofence = fence = replace(fence, max_horizontal_distance=g("GF_MAX_HOR_DIST"),
                                             max_altitude=g("GF_MAX_VER_DIST"))
         breach = fence.check(e.lat, e.lon, e.alt - self.home.alt, self.home.lat, self.home.lon)
@@ -422,9 +420,10 @@ class Autopilot:
             manual_ok=self._age(self._manual_time) <= self.params.get("COM_RC_LOSS_T"),
             offboard_ok=self._age(self._offboard_time) <= self.params.get("COM_OF_LOSS_T"))
 
-    def _switch(self, mode: FlightMode, request=None) -> CommandAck:
+    def _switch(self, mode: FlightMode, request=None, replan: bool = False) -> CommandAck:
+        """Change mode; re-plan the navigator if the mode is new, a request comes with it, or `replan`."""
         ack = self._mode_ok(mode)
-        if ack.accepted and (request is not None or self.navigator.mode is not mode):
+        if ack.accepted and (replan or request is not None or self.navigator.mode is not mode):
             e = self._need_estimate()
             if e is not None:
                 self.navigator.set_mode(mode, self._nav_state(e, self.land_detector.landed), request)
@@ -459,11 +458,12 @@ class Autopilot:
         return self._switch(FlightMode.RTL)
 
     def _cmd_set_mode(self, cmd: VehicleCommand) -> CommandAck:
-        if not (int(cmd.param1) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED if math.isfinite(cmd.param1) else False):
+        if not (math.isfinite(cmd.param1) and int(cmd.param1) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
             return denied("set mode: only PX4 custom modes are supported (base mode flag 1)")
-        if not (math.isfinite(cmd.param2) and math.isfinite(cmd.param3 if math.isfinite(cmd.param3) else 0.0)):
-            return denied("set mode: main mode missing")
-        mode = FlightMode.from_px4(int(cmd.param2), int(cmd.param3) if math.isfinite(cmd.param3) else 0)
+        if not (math.isfinite(cmd.param2) and 0 <= cmd.param2 < 256):
+            return denied("set mode: main mode missing or out of range")
+        sub = int(cmd.param3) if math.isfinite(cmd.param3) and 0 <= cmd.param3 < 256 else 0
+        mode = FlightMode.from_px4(int(cmd.param2), sub)
         if mode is None:
             return denied(f"set mode: unknown PX4 mode {cmd.param2:g}/{cmd.param3:g}")
         if mode is FlightMode.TAKEOFF:
@@ -542,13 +542,13 @@ class Autopilot:
         if math.isfinite(cmd.param1) and cmd.param1 >= 0:
             if not self.missions.set_current(int(cmd.param1)):
                 return denied(f"mission start denied: no item {int(cmd.param1)}")
-        return self._switch(FlightMode.MISSION, request=True)
+        return self._switch(FlightMode.MISSION, replan=True)
 
     def _cmd_set_mission_current(self, cmd: VehicleCommand) -> CommandAck:
         if not (math.isfinite(cmd.param1) and self.missions.set_current(int(cmd.param1))):
             return denied(f"set current denied: no mission item {cmd.param1}")
         if self.commander.mode is FlightMode.MISSION:
-            return self._switch(FlightMode.MISSION, request=True)
+            return self._switch(FlightMode.MISSION, replan=True)
         return ACCEPTED
 
     def _cmd_terminate(self, cmd: VehicleCommand) -> CommandAck:

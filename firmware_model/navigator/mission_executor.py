@@ -53,7 +53,7 @@ class MissionSettings:
     yaw_error: float  # MIS_YAW_ERR, rad: heading acceptance for items with a yaw
 
 
-ToLocal = Callable[[MissionItem], Vec3]
+ToLocal = Callable[[MissionItem, NavState], Vec3]
 
 
 class MissionExecutor:
@@ -74,7 +74,7 @@ class MissionExecutor:
         if s.landed and items and (first is None or items[first].command != mav.MAV_CMD_NAV_TAKEOFF):
             target_alt = settings.takeoff_alt
             if first is not None:
-                target_alt = max(target_alt, s.home[2] - self.to_local(items[first])[2])
+                target_alt = max(target_alt, s.home[2] - self.to_local(items[first], s)[2])
             self._task = Takeoff(s, s.home[2] - target_alt, settings.climb, settings.accel, s.yaw)
             self._task_kind = "pre-takeoff"
         else:
@@ -127,14 +127,6 @@ class MissionExecutor:
             self.events.append(("reached", self.seq))
             self._reached_sent = True
 
-    def _target(self, item: MissionItem, s: NavState) -> Vec3:
-        if not item.has_position:
-            return (s.position[0], s.position[1], self._target_alt(item, s))
-        return self.to_local(item)
-
-    def _target_alt(self, item: MissionItem, s: NavState) -> float:
-        return self.to_local(item)[2] if item.z == item.z and item.has_position else s.position[2]
-
     def _start_item(self, s: NavState) -> None:
         """Set up the current item; DO items run at once and fall through to the next one."""
         st = self.settings
@@ -175,12 +167,13 @@ class MissionExecutor:
                            mav.MAV_CMD_NAV_LOITER_TO_ALT: "waypoint"}[cmd]
         kind = self._task_kind
         if kind == "takeoff":
-            alt = self._target_alt(item, s) if item.has_position or item.z == item.z else s.home[2] - st.takeoff_alt
-            if item.frame in (mav.MAV_FRAME_MISSION,):
+            if item.frame == mav.MAV_FRAME_MISSION or item.z != item.z:
                 alt = s.home[2] - st.takeoff_alt
+            else:
+                alt = self.to_local(item, s)[2]
             self._task = Takeoff(s, min(alt, s.home[2] - 0.5), st.climb, st.accel, s.yaw)
         elif kind in ("waypoint", "loiter", "loiter_time", "turns"):
-            target = self._target(item, s)
+            target = self.to_local(item, s)
             yaw = math.radians(item.param4) if kind == "waypoint" and item.param4 == item.param4 else math.nan
             if yaw != yaw and s.distance_xy(target) > 1.0:
                 yaw = math.atan2(target[1] - s.position[1], target[0] - s.position[0])
@@ -189,7 +182,7 @@ class MissionExecutor:
             self._goal = target
             self._task = StraightLine(s.position, target, self.cruise, st.accel)
         elif kind == "land":
-            target = self.to_local(item) if item.has_position else None
+            target = self.to_local(item, s) if item.has_position else None
             self._task = Land(s, st.land, self.cruise, st.accel, target=target)
         elif kind == "rtl":
             self._task = ReturnToLaunch(s, st.return_alt, self.cruise, st.climb, st.accel, st.land)

@@ -20,7 +20,7 @@ from ..setpoints import AttitudeSetpoint, Setpoint
 from . import sticks as st
 from .hold import Hold
 from .land import Land, LandSpeeds
-from .mission import MissionItem, MissionStore
+from .mission import GLOBAL_FRAMES, MissionItem, MissionStore
 from .mission_executor import MissionExecutor, MissionSettings, MissionState
 from .orbit import Orbit
 from .rtl import ReturnToLaunch
@@ -89,8 +89,14 @@ class Navigator:
             loiter_radius=p("NAV_LOITER_RAD"), return_alt=p("RTL_RETURN_ALT"), land=self.land_speeds(),
             yaw_error=math.radians(p("MIS_YAW_ERR")))
 
-    def item_to_local(self, item: MissionItem) -> Vec3:
-        return self.to_local(item.lat, item.lon, item.altitude_amsl(self.home_alt_amsl))
+    def item_to_local(self, item: MissionItem, s: NavState) -> Vec3:
+        """An item's target in local NED; what it leaves open (no lat/lon, NaN altitude) stays as now."""
+        x, y, z = s.position
+        if item.has_position:
+            x, y, z = self.to_local(item.lat, item.lon, item.altitude_amsl(self.home_alt_amsl))
+        elif item.frame in GLOBAL_FRAMES:
+            z = s.home[2] - (item.altitude_amsl(self.home_alt_amsl) - self.home_alt_amsl)
+        return (x, y, z if z == z else s.position[2])
 
     # -- mode changes --------------------------------------------------------------------------
     def set_mode(self, mode: FlightMode, s: NavState, request: ModeRequest = None) -> None:
