@@ -40,62 +40,17 @@ from __future__ import annotations
 
 import math
 import uuid
-from collections.abc import Iterator
 
 import can
-import dronecan
 from dronecan import transport
+
+from mavquad.dronecan_wire import (HEARTBEAT_PERIOD, HEARTBEAT_PRIORITY, KELVIN_AT_0C, RAW_COMMAND_MAX,
+                                   TIMING_SLACK, NodeStatus, RawCommand, Status, next_due, received_messages,
+                                   send_message)
 
 from . import EscTelemetry
 
-RAW_COMMAND_MAX = 8191  # int14: full forward thrust
-KELVIN_AT_0C = 273.15  # K
 COMMAND_PRIORITY = 0  # highest, as PX4 sends RawCommand
-HEARTBEAT_PRIORITY = 31  # lowest
-HEARTBEAT_PERIOD = 1.0  # s, NodeStatus
-_TIMING_SLACK = 1e-9  # s: polls on a float time grid may land a hair before a due time
-
-_RawCommand = dronecan.uavcan.equipment.esc.RawCommand
-_Status = dronecan.uavcan.equipment.esc.Status
-_NodeStatus = dronecan.uavcan.protocol.NodeStatus
-
-
-def _next_due(due: float, period: float, now: float) -> float:
-    """The due time after `due`, on the same grid unless `now` has overrun it (then restart from now)."""
-    due += period
-    return due if due > now else now + period
-
-
-def _send_message(bus: can.BusABC, payload, source_node_id: int, transfer_id: int, priority: int) -> None:
-    """Broadcast one DSDL message, in as many CAN frames as its payload needs."""
-    transfer = transport.Transfer(transfer_id=transfer_id, source_node_id=source_node_id,
-                                  payload=payload, transfer_priority=priority)
-    for frame in transfer.to_frames():
-        bus.send(can.Message(arbitration_id=frame.message_id, is_extended_id=True, data=frame.bytes))
-
-
-def _received_messages(bus: can.BusABC, reassembly: transport.TransferManager, dtid: int) -> Iterator:
-    """Decoded broadcasts of data type `dtid` waiting on the bus. Every other frame, and any
-    transfer that fails its toggle, CRC or DSDL decoding, is dropped."""
-    while (msg := bus.recv(timeout=0)) is not None:
-        can_id = msg.arbitration_id
-        if (not msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.is_fd
-                or not msg.data
-                or can_id & 0x80  # service frame
-                or not can_id & 0x7F  # anonymous: its DTID field is truncated
-                or (can_id >> 8) & 0xFFFF != dtid):
-            continue
-        # Reassembly stamps partial transfers with the wall clock, but only its
-        # remove_inactive_transfers reads that, and it is never called.
-        frames = reassembly.receive_frame(transport.Frame(can_id, msg.data))
-        if frames is None:
-            continue
-        transfer = transport.Transfer()
-        try:
-            transfer.from_frames(frames)
-        except (transport.TransferError, ValueError, IndexError):  # IndexError: too short for its CRC
-            continue
-        yield transfer.payload
 
 
 class DroneCanEscBus:
@@ -130,7 +85,7 @@ class DroneCanEscBus:
         else:
             cmd = [0] * self.n_escs
             self._residual = [0.0] * self.n_escs
-        _send_message(self._bus, _RawCommand(cmd=cmd), self.node_id, self._command_tid, COMMAND_PRIORITY)
+        send_message(self._bus, RawCommand(cmd=cmd), self.node_id, self._command_tid, COMMAND_PRIORITY)
         self._command_tid = (self._command_tid + 1) & 31
 
     def _quantise(self, k: int, pwm_us: float) -> int:
@@ -145,17 +100,17 @@ class DroneCanEscBus:
         return raw
 
     def poll(self, now: float) -> None:
-        for status in _received_messages(self._bus, self._reassembly, _Status.default_dtid):
+        for status in received_messages(self._bus, self._reassembly, Status.default_dtid):
             k = status.esc_index
             if k < self.n_escs:
                 self._latest[k] = EscTelemetry(
                     time=now, esc_index=k, rpm=status.rpm, voltage=status.voltage, current=status.current,
                     temperature=status.temperature - KELVIN_AT_0C, error_count=status.error_count)
-        if now >= self._next_heartbeat - _TIMING_SLACK:
-            heartbeat = _NodeStatus(uptime_sec=int(now), health=0, mode=0)  # HEALTH_OK, MODE_OPERATIONAL
-            _send_message(self._bus, heartbeat, self.node_id, self._heartbeat_tid, HEARTBEAT_PRIORITY)
+        if now >= self._next_heartbeat - TIMING_SLACK:
+            heartbeat = NodeStatus(uptime_sec=int(now), health=0, mode=0)  # HEALTH_OK, MODE_OPERATIONAL
+            send_message(self._bus, heartbeat, self.node_id, self._heartbeat_tid, HEARTBEAT_PRIORITY)
             self._heartbeat_tid = (self._heartbeat_tid + 1) & 31
-            self._next_heartbeat = _next_due(self._next_heartbeat, HEARTBEAT_PERIOD, now)
+            self._next_heartbeat = next_due(self._next_heartbeat, HEARTBEAT_PERIOD, now)
 
     def telemetry(self) -> tuple[EscTelemetry, ...]:
         return tuple(t for t in self._latest if t is not None)

@@ -129,7 +129,6 @@ class MissionExecutor:
 
     def _start_item(self, s: NavState) -> None:
         """Set up the current item; DO items run at once and fall through to the next one."""
-        st = self.settings
         while self.seq < len(self.items):
             item = self.items[self.seq]
             cmd = item.command

@@ -22,34 +22,25 @@ connection to the bus. Each ESC:
 
 Everything runs on the caller's simulated time and never blocks: `poll`
 drains the bus with recv(timeout=0). Poll every cycle: a virtual bus queues
-what it receives without bound. The wire helpers mirror the flight
-controller's (firmware_model/esc/dronecan_bus.py) on purpose: ESCs and
-autopilot are separate devices, and the plant does not import firmware.
+what it receives without bound. The wire helpers are shared with the flight
+controller's driver through mavquad/dronecan_wire.py (the plant does not
+import firmware).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 
 import can
-import dronecan
 from dronecan import transport
 
+from ..dronecan_wire import (HEARTBEAT_PERIOD, HEARTBEAT_PRIORITY, KELVIN_AT_0C, RAW_COMMAND_MAX, TIMING_SLACK,
+                             NodeStatus, RawCommand, Status, next_due, received_messages, send_message)
 from .frame import Frame
 from .plant import Plant
 
-RAW_COMMAND_MAX = 8191  # int14: full forward thrust
-KELVIN_AT_0C = 273.15  # K
 STATUS_PRIORITY = 16  # libuavcan's default transfer priority
-HEARTBEAT_PRIORITY = 31  # lowest
-HEARTBEAT_PERIOD = 1.0  # s, NodeStatus
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
-_TIMING_SLACK = 1e-9  # s: polls on a float time grid may land a hair before a due time
-
-_RawCommand = dronecan.uavcan.equipment.esc.RawCommand
-_Status = dronecan.uavcan.equipment.esc.Status
-_NodeStatus = dronecan.uavcan.protocol.NodeStatus
 
 
 def raw_to_pwm(raw: int, pwm_min: float, pwm_max: float) -> float:
@@ -57,44 +48,6 @@ def raw_to_pwm(raw: int, pwm_min: float, pwm_max: float) -> float:
     if raw <= 0:
         return pwm_min
     return pwm_min + min(raw, RAW_COMMAND_MAX) * (pwm_max - pwm_min) / RAW_COMMAND_MAX
-
-
-def _next_due(due: float, period: float, now: float) -> float:
-    """The due time after `due`, on the same grid unless `now` has overrun it (then restart from now)."""
-    due += period
-    return due if due > now else now + period
-
-
-def _send_message(bus: can.BusABC, payload, source_node_id: int, transfer_id: int, priority: int) -> None:
-    """Broadcast one DSDL message, in as many CAN frames as its payload needs."""
-    transfer = transport.Transfer(transfer_id=transfer_id, source_node_id=source_node_id,
-                                  payload=payload, transfer_priority=priority)
-    for frame in transfer.to_frames():
-        bus.send(can.Message(arbitration_id=frame.message_id, is_extended_id=True, data=frame.bytes))
-
-
-def _received_messages(bus: can.BusABC, reassembly: transport.TransferManager, dtid: int) -> Iterator:
-    """Decoded broadcasts of data type `dtid` waiting on the bus. Every other frame, and any
-    transfer that fails its toggle, CRC or DSDL decoding, is dropped."""
-    while (msg := bus.recv(timeout=0)) is not None:
-        can_id = msg.arbitration_id
-        if (not msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.is_fd
-                or not msg.data
-                or can_id & 0x80  # service frame
-                or not can_id & 0x7F  # anonymous: its DTID field is truncated
-                or (can_id >> 8) & 0xFFFF != dtid):
-            continue
-        # Reassembly stamps partial transfers with the wall clock, but only its
-        # remove_inactive_transfers reads that, and it is never called.
-        frames = reassembly.receive_frame(transport.Frame(can_id, msg.data))
-        if frames is None:
-            continue
-        transfer = transport.Transfer()
-        try:
-            transfer.from_frames(frames)
-        except (transport.TransferError, ValueError, IndexError):  # IndexError: too short for its CRC
-            continue
-        yield transfer.payload
 
 
 class DroneCanEscNode:
@@ -129,24 +82,24 @@ class DroneCanEscNode:
         """At simulated time `now` (s): take in every RawCommand waiting, and report status
         and heartbeats when due, from the plant's present state."""
         lo, hi = self.pwm_min, self.pwm_max
-        for command in _received_messages(self._bus, self._reassembly, _RawCommand.default_dtid):
+        for command in received_messages(self._bus, self._reassembly, RawCommand.default_dtid):
             cmd = list(command.cmd)
             self._pulses = tuple(raw_to_pwm(cmd[k], lo, hi) if k < len(cmd) else lo for k in range(self.n_escs))
-        if now >= self._next_status - _TIMING_SLACK:
+        if now >= self._next_status - TIMING_SLACK:
             self._publish_status(plant)
-            self._next_status = _next_due(self._next_status, self.status_period, now)
-        if now >= self._next_heartbeat - _TIMING_SLACK:
+            self._next_status = next_due(self._next_status, self.status_period, now)
+        if now >= self._next_heartbeat - TIMING_SLACK:
             for k, node_id in enumerate(self.node_ids):
-                heartbeat = _NodeStatus(uptime_sec=int(now), health=0, mode=0)  # HEALTH_OK, MODE_OPERATIONAL
-                _send_message(self._bus, heartbeat, node_id, self._heartbeat_tid[k], HEARTBEAT_PRIORITY)
+                heartbeat = NodeStatus(uptime_sec=int(now), health=0, mode=0)  # HEALTH_OK, MODE_OPERATIONAL
+                send_message(self._bus, heartbeat, node_id, self._heartbeat_tid[k], HEARTBEAT_PRIORITY)
                 self._heartbeat_tid[k] = (self._heartbeat_tid[k] + 1) & 31
-            self._next_heartbeat = _next_due(self._next_heartbeat, HEARTBEAT_PERIOD, now)
+            self._next_heartbeat = next_due(self._next_heartbeat, HEARTBEAT_PERIOD, now)
 
     def _publish_status(self, plant: Plant) -> None:
         truth = plant.truth()
         for k, node_id in enumerate(self.node_ids):
             duty = float(plant.duty[k])  # what the plant applies now, consistent with the truth's current
-            status = _Status(
+            status = Status(
                 error_count=0,
                 voltage=truth.battery_voltage,
                 current=duty * truth.motor_current[k],
@@ -155,7 +108,7 @@ class DroneCanEscNode:
                 power_rating_pct=round(100.0 * duty),
                 esc_index=k,
             )
-            _send_message(self._bus, status, node_id, self._status_tid[k], STATUS_PRIORITY)
+            send_message(self._bus, status, node_id, self._status_tid[k], STATUS_PRIORITY)
             self._status_tid[k] = (self._status_tid[k] + 1) & 31
 
     def close(self) -> None:
