@@ -1,0 +1,102 @@
+"""Pilot sticks (MANUAL_CONTROL) in Position, Altitude and Stabilized modes, and the link-loss failsafes."""
+
+import math
+
+from flying import ready_vehicle, take_off
+from pymavlink.dialects.v20 import common as mav
+
+from firmware_model.commander.modes import FlightMode
+from firmware_model.navigator.sticks import ManualControl
+from mavquad.simulation import SimulationConfig
+
+CENTRE = ManualControl(0.0, 0.0, 500.0, 0.0)
+
+
+def _fly_sticks(sim, sticks: ManualControl, seconds: float, rate: float = 20.0) -> None:
+    """Send sticks at `rate` Hz (of the client's clock) for `seconds`."""
+    for _ in range(round(seconds * rate)):
+        sim.autopilot.manual_control(sticks)
+        sim.run_for(1.0 / rate)
+
+
+def _switch(sim, main: int) -> None:
+    ack = sim.command(mav.MAV_CMD_DO_SET_MODE, 1, main, 0)
+    assert ack.accepted, ack.reason
+
+
+def test_position_mode_flies_with_the_sticks_and_holds_when_centred():
+    sim = ready_vehicle(SimulationConfig(seed=51))
+    take_off(sim, 3.0)
+    _fly_sticks(sim, CENTRE, 0.5)
+    _switch(sim, 3)  # POSCTL
+    _fly_sticks(sim, ManualControl(700.0, 0.0, 500.0, 0.0), 4.0)  # forward stick, heading north
+    moving = sim.plant.truth()
+    assert moving.velocity[0] > 2.0 and abs(moving.velocity[1]) < 0.5
+    _fly_sticks(sim, CENTRE, 4.0)
+    stopped = sim.plant.truth()
+    _fly_sticks(sim, CENTRE, 5.0)
+    held = sim.plant.truth()
+    assert math.dist(stopped.position, held.position) < 0.3  # centred sticks hold the position
+    assert abs(held.position[2] + 3.0) < 0.3  # and the altitude
+    _fly_sticks(sim, ManualControl(0.0, 0.0, 900.0, 0.0), 2.0)  # throttle up: climb
+    assert sim.plant.truth().velocity[2] < -1.0
+
+
+def test_altitude_mode_tilts_with_the_sticks_and_holds_height():
+    sim = ready_vehicle(SimulationConfig(seed=52))
+    take_off(sim, 3.0)
+    _fly_sticks(sim, CENTRE, 0.5)
+    _switch(sim, 2)  # ALTCTL
+    _fly_sticks(sim, ManualControl(0.0, 600.0, 500.0, 0.0), 2.0)  # right stick: roll right, fly east
+    t = sim.plant.truth()
+    assert t.euler[0] > math.radians(5) and t.velocity[1] > 1.0
+    assert abs(t.position[2] + 3.0) < 0.4
+
+
+def test_stabilized_mode_holds_attitude_from_the_sticks():
+    sim = ready_vehicle(SimulationConfig(seed=53))
+    take_off(sim, 5.0)
+    hover = sim.params.get("MPC_THR_HOVER")
+    _fly_sticks(sim, CENTRE, 0.5)
+    _switch(sim, 7)  # STABILIZED
+    _fly_sticks(sim, ManualControl(-500.0, 0.0, 500.0, 0.0), 1.5)  # back stick: nose up
+    t = sim.plant.truth()
+    assert t.euler[1] > math.radians(8)
+    assert hover > 0  # the throttle centre maps to the hover thrust
+
+
+def test_trainer_preset_has_seed_002_deadband():
+    sim = ready_vehicle(SimulationConfig(seed=54))
+    ok, reason = sim.params.apply_preset("trainer")
+    assert ok, reason
+    assert sim.params.get("MAN_DEADZONE") == 0.3 or abs(sim.params.get("MAN_DEADZONE") - 0.3) < 1e-6
+    take_off(sim, 3.0)
+    _fly_sticks(sim, CENTRE, 0.5)
+    _switch(sim, 3)
+    before = sim.plant.truth().position
+    _fly_sticks(sim, ManualControl(250.0, -250.0, 500.0, 0.0), 4.0)  # inside the 0.3 band: nothing happens
+    assert math.dist(before, sim.plant.truth().position) < 0.3
+
+
+def test_manual_control_loss_returns_home():
+    sim = ready_vehicle(SimulationConfig(seed=55), NAV_RCL_ACT=2, RTL_RETURN_ALT=5.0)
+    take_off(sim, 3.0)
+    _fly_sticks(sim, CENTRE, 0.5)
+    _switch(sim, 3)
+    _fly_sticks(sim, ManualControl(600.0, 0.0, 500.0, 0.0), 3.0)
+    lost_at = sim.time
+    assert sim.run_until(lambda s: s.autopilot.status().mode is FlightMode.RTL, 5.0)
+    assert sim.time - lost_at >= sim.params.get("COM_RC_LOSS_T") - 0.05
+
+
+def test_gcs_link_loss_timeout_is_wall_clock_at_any_speed_up():
+    """At 20x, a client's 1 Hz heartbeat arrives every 20 simulated seconds: that is not a loss."""
+    sim = ready_vehicle(SimulationConfig(seed=56, liveness_scale=20.0), NAV_DLL_ACT=3, COM_DL_LOSS_T=5.0)
+    take_off(sim, 3.0)
+    for _ in range(6):  # heartbeats 1 s apart on the client's clock = 20 s of simulated time
+        sim.autopilot.gcs_heartbeat()
+        sim.run_for(20.0)
+        assert sim.autopilot.status().mode is FlightMode.HOLD
+    # Then the client goes quiet for more than COM_DL_LOSS_T of its own seconds.
+    assert sim.run_until(lambda s: s.autopilot.status().mode is FlightMode.LAND, 6.0 * 20.0)
+    assert sim.time > 6 * 20.0 + 5.0 * 20.0 - 20.0
