@@ -8,6 +8,8 @@ the hover thrust the position controller starts from, and the thrust curve.
 
 from __future__ import annotations
 
+from firmware_model.control.gains import PositionGains
+
 from .analysis.trim import full_throttle_trim, trim_at_speed
 from .conventions import GRAVITY
 from .plant.frame import Frame
@@ -16,11 +18,11 @@ REFERENCE_SOC = 0.5  # tune for a half-charged battery, as a pilot would
 AUTOSTART = {"x": 4001, "+": 5001}  # PX4's generic quad X and quad + airframe ids
 MOTOR_FUNCTION_1 = 101  # PWM_MAIN_FUNCn value of "Motor 1"
 
-# Velocity-loop tuning for these frames (stiffer than PX4's stock values, P at PX4's maximum: a 2 m circle at
-# 1 m/s within a few cm; D at its minimum: on the measured acceleration it fights the turn).
+# Velocity-loop tuning for these frames: firmware_model.control.gains.PositionGains says why.
+_TUNED = PositionGains()
 TUNING = {
-    "MPC_XY_VEL_P_ACC": 5.0, "MPC_XY_VEL_I_ACC": 4.0, "MPC_XY_VEL_D_ACC": 0.1,
-    "MPC_Z_VEL_P_ACC": 6.0, "MPC_Z_VEL_I_ACC": 3.0, "MPC_Z_VEL_D_ACC": 0.0,
+    "MPC_XY_VEL_P_ACC": _TUNED.xy_vel_p, "MPC_XY_VEL_I_ACC": _TUNED.xy_vel_i, "MPC_XY_VEL_D_ACC": _TUNED.xy_vel_d,
+    "MPC_Z_VEL_P_ACC": _TUNED.z_vel_p, "MPC_Z_VEL_I_ACC": _TUNED.z_vel_i, "MPC_Z_VEL_D_ACC": _TUNED.z_vel_d,
 }
 
 

@@ -73,13 +73,13 @@ class PositionGains:
     # Higher than PX4's stock values: with no acceleration feed-forward, a
     # 2 m circle at 1 m/s needs a stiff loop to stay within a few cm. xy_p
     # stays at 1.5 so that a raw 5 m position step can still brake within
-    # the tilt limit without overshoot. D is off: it acts on the measured
+    # the tilt limit without overshoot. D is at its minimum: it acts on the measured
     # acceleration and so resists the centripetal acceleration of a turn.
     xy_p: float = 1.5  # MPC_XY_P, 1/s
     z_p: float = 1.5  # MPC_Z_P, 1/s
-    xy_vel_p: float = 6.0  # MPC_XY_VEL_P_ACC, m/s^2 per m/s
+    xy_vel_p: float = 5.0  # MPC_XY_VEL_P_ACC, m/s^2 per m/s (PX4's maximum)
     xy_vel_i: float = 4.0  # MPC_XY_VEL_I_ACC, m/s^3 per m/s
-    xy_vel_d: float = 0.0  # MPC_XY_VEL_D_ACC, m/s^2 per m/s^2
+    xy_vel_d: float = 0.1  # MPC_XY_VEL_D_ACC, m/s^2 per m/s^2 (PX4's minimum)
     z_vel_p: float = 6.0  # MPC_Z_VEL_P_ACC
     z_vel_i: float = 3.0  # MPC_Z_VEL_I_ACC
     z_vel_d: float = 0.0  # MPC_Z_VEL_D_ACC
