@@ -401,8 +401,10 @@ class Autopilot:
         if cmd.param1 == 1.0:
             e = self._need_estimate()
             landed = self.land_detector.landed
+            was_armed = c.armed
             ack = c.arm(self.now, self._preflight(e, landed), force)
-            if ack.accepted and e is not None:
+            # A repeated arm (a resend after a slow ACK) must not move home or reset the land detector in flight.
+            if ack.accepted and not was_armed and e is not None:
                 self._set_home(e)
                 self.land_detector = LandDetector()
                 self.motor_failure = None
@@ -468,6 +470,8 @@ class Autopilot:
             return denied(f"set mode: unknown PX4 mode {cmd.param2:g}/{cmd.param3:g}")
         if mode is FlightMode.TAKEOFF:
             return self._cmd_takeoff(VehicleCommand(mav.MAV_CMD_NAV_TAKEOFF))
+        if mode is FlightMode.MISSION and not self.missions.mission.items:
+            return denied("set mode: no mission to fly")
         return self._switch(mode)
 
     def _target(self, cmd: VehicleCommand, e: EstimatorState) -> tuple[float, float, float] | CommandAck:
@@ -509,7 +513,8 @@ class Autopilot:
         yaw = int(cmd.param3) if math.isfinite(cmd.param3) else 0
         if not (0 <= yaw <= 4):
             return denied(f"orbit denied: yaw behaviour {yaw} unknown")
-        target = self._target(cmd, e)
+        # z is AMSL whatever the frame: MAVSDK sends GLOBAL_RELATIVE_ALT with an AMSL altitude, as PX4 reads it.
+        target = self._target(replace(cmd, frame=mav.MAV_FRAME_GLOBAL), e)
         if isinstance(target, CommandAck):
             return target
         return self._switch(FlightMode.ORBIT, OrbitRequest((target[0], target[1]), target[2], radius, speed, yaw))

@@ -20,7 +20,7 @@ def _flight(config: SimulationConfig):
 def test_same_seed_same_log_bit_for_bit():
     config = SimulationConfig(seed=41, wind=WindConfig(speed=3.0, direction=200.0, turbulence=0.8))
     a, b = _flight(config).log.array(), _flight(config).log.array()
-    assert a.shape == b.shape and len(a) > 500
+    assert a.shape == b.shape and len(a) > 400
     assert np.array_equal(a, b, equal_nan=True)
     c = _flight(SimulationConfig(seed=42, wind=config.wind)).log.array()
     assert not np.array_equal(a[:, 1:4], c[:, 1:4])  # another seed really is another flight

@@ -30,7 +30,8 @@ class BatteryMonitor:
         p = self.params.get
         cells = max(1, int(p("BAT1_N_CELLS")))
         v_empty, v_full = p("BAT1_V_EMPTY"), p("BAT1_V_CHARGED")
-        cell = voltage / cells + current * p("BAT1_R_INTERNAL")  # R_INTERNAL is per cell
+        r_cell = max(0.0, p("BAT1_R_INTERNAL"))  # per cell; < 0 means "estimate it", which is not done here
+        cell = voltage / cells + current * r_cell
         from_voltage = min(1.0, max(0.0, (cell - v_empty) / max(v_full - v_empty, 1e-3)))
         # Low-pass the voltage estimate (noise, load steps); a 2 s time constant at 100 Hz.
         self._filtered = from_voltage if self._filtered is None else self._filtered + 0.005 * (from_voltage - self._filtered)

@@ -66,7 +66,7 @@ class Commander:
             return pf.sensor_problem
         if not pf.estimator_converged:
             return "estimator not converged"
-        if not pf.position_valid and int(p("COM_ARM_WO_GPS")) != 1:
+        if not pf.position_valid and int(p("COM_ARM_WO_GPS")) == 0:  # 1, 2: allowed (with/without warning)
             return "no valid position estimate"
         if pf.battery_remaining < p("BAT_LOW_THR"):
             return f"battery low ({100 * pf.battery_remaining:.0f} %)"

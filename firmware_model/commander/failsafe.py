@@ -67,8 +67,9 @@ class FailsafeMonitor:
         out = []
         rc_ok = i.rc_age <= p("COM_RC_LOSS_T")
         low_bat = int(p("COM_LOW_BAT_ACT"))
-        if i.battery_warning >= 4 and low_bat in (2, 3):
-            out.append(Failsafe("battery emergency", Action.LAND, "battery emergency level, landing"))
+        if i.battery_warning >= 4:
+            action = Action.LAND if low_bat in (2, 3) else Action.WARN
+            out.append(Failsafe("battery emergency", action, f"battery emergency level, {action.value}"))
         elif i.battery_warning >= 3:
             action = {2: Action.LAND, 3: Action.RTL}.get(low_bat, Action.WARN)
             out.append(Failsafe("battery critical", action, f"battery critical level, {action.value}"))

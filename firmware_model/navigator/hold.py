@@ -10,13 +10,17 @@ from .trajectory import StraightLine
 
 
 class Hold:
-    def __init__(self, s: NavState, brake_accel: float):
+    def __init__(self, s: NavState, brake_accel: float, along: StraightLine | None = None):
+        """along: a line already being flown; the hold finishes it and stays at its goal."""
+        self.yaw = s.yaw
+        if along is not None:
+            self.point, self._line = along.goal, along
+            return
         # Hold where a brake at brake_accel would stop us, not where we are now.
         vx, vy, vz = s.velocity
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         k = speed / (2.0 * brake_accel) if speed > 0.2 else 0.0
         self.point = (s.position[0] + vx * k, s.position[1] + vy * k, s.position[2] + vz * k)
-        self.yaw = s.yaw
         self._line: StraightLine | None = None
         if k > 0.0:
             self._line = StraightLine(s.position, self.point, speed, brake_accel, initial_speed=speed)

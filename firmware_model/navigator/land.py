@@ -40,10 +40,20 @@ class Land:
                  target: Vec3 | None = None, yaw: float = math.nan):
         self.speeds = speeds
         self.yaw = s.yaw if yaw != yaw else yaw
-        self.spot = (s.position[0], s.position[1]) if target is None else (target[0], target[1])
         self._approach = None
-        if target is not None and s.distance_xy(target) > 1.0:
-            self._approach = StraightLine(s.position, (target[0], target[1], s.position[2]), cruise, accel)
+        if target is None:
+            # Land where braking at accel stops us, not where we are now: no pulling back to the entry point.
+            vx, vy = s.velocity[0], s.velocity[1]
+            speed = math.hypot(vx, vy)
+            k = speed / (2.0 * accel) if speed > 0.2 else 0.0
+            self.spot = (s.position[0] + vx * k, s.position[1] + vy * k)
+            if k > 0.0:
+                self._approach = StraightLine(s.position, (*self.spot, s.position[2]), speed, accel,
+                                              initial_speed=speed)
+        else:
+            self.spot = (target[0], target[1])
+            if s.distance_xy(target) > 1.0:
+                self._approach = StraightLine(s.position, (target[0], target[1], s.position[2]), cruise, accel)
 
     def update(self, s: NavState, dt: float) -> TrajectorySetpoint:
         if self._approach is not None and not self._approach.done:

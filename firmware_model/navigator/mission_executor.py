@@ -70,6 +70,7 @@ class MissionExecutor:
         self._reached_sent = False
         self._hold = Hold(s, settings.accel)
         self.landed_at_end = False
+        self.events.append(("current", self.seq))
         first = self._first_position_item()
         if s.landed and items and (first is None or items[first].command != mav.MAV_CMD_NAV_TAKEOFF):
             target_alt = settings.takeoff_alt
@@ -79,7 +80,6 @@ class MissionExecutor:
             self._task_kind = "pre-takeoff"
         else:
             self._start_item(s)
-        self.events.append(("current", self.seq))
 
     def _first_position_item(self) -> int | None:
         for i in range(self.seq, len(self.items)):
@@ -129,6 +129,9 @@ class MissionExecutor:
 
     def _start_item(self, s: NavState) -> None:
         """Set up the current item; DO items run at once and fall through to the next one."""
+        # A DO_JUMP met again with no counted jump taken since would loop for ever without flying: end there.
+        jumps_met: set[tuple[int, int]] = set()
+        counted = 0
         while self.seq < len(self.items):
             item = self.items[self.seq]
             cmd = item.command
@@ -138,8 +141,13 @@ class MissionExecutor:
                     self.cruise = item.param2  # the next leg runs at it
             elif cmd == mav.MAV_CMD_DO_JUMP:
                 target, repeat = int(item.param1), int(item.param2)
+                if (self.seq, counted) in jumps_met:
+                    break
+                jumps_met.add((self.seq, counted))
                 done = self._jumps_done.get(self.seq, 0)
                 if repeat < 0 or done < repeat:
+                    if repeat >= 0:
+                        counted += 1
                     self._jumps_done[self.seq] = done + 1
                     self.events.append(("reached", self.seq))
                     self.seq = target
@@ -159,6 +167,7 @@ class MissionExecutor:
     def _start_nav_item(self, item: MissionItem, s: NavState) -> None:
         st = self.settings
         cmd = item.command
+        self.landed_at_end = False  # a landing counts only if nothing flies after it
         self._task_kind = {mav.MAV_CMD_NAV_WAYPOINT: "waypoint", mav.MAV_CMD_NAV_TAKEOFF: "takeoff",
                            mav.MAV_CMD_NAV_LAND: "land", mav.MAV_CMD_NAV_RETURN_TO_LAUNCH: "rtl",
                            mav.MAV_CMD_NAV_LOITER_UNLIM: "loiter", mav.MAV_CMD_NAV_LOITER_TIME: "loiter_time",
@@ -230,8 +239,8 @@ class MissionExecutor:
                 arrived = arrived and err < st.yaw_error
             if not arrived:
                 return sp
-            self._hold = Hold(s, st.accel)
-            self._hold.point, self._hold.yaw = self._goal, self._yaw
+            self._hold = Hold(s, st.accel, along=self._task)  # reached inside the radius: brake on to the point
+            self._hold.yaw = self._yaw
             if kind == "turns":
                 radius = item.param3 if item.param3 != 0 and item.param3 == item.param3 else st.loiter_radius
                 turns = item.param1 if item.param1 > 0 else 1.0
@@ -245,7 +254,7 @@ class MissionExecutor:
             else:
                 self._hold_until = s.time + max(0.0, hold_time)
                 self._reached()
-            return self._hold.update(s, dt)
+            return sp  # this cycle's step along the line, which the hold goes on with
         if isinstance(self._task, Orbit):
             sp = self._task.update(s, dt)
             if self._task.done:

@@ -169,8 +169,8 @@ class Navigator:
         sp = task.update(s, dt)
         if mode is FlightMode.TAKEOFF and task.done:
             self.requests.append(FlightMode.HOLD)
-        if isinstance(task, MissionExecutor) and task.state is MissionState.COMPLETE:
-            self.missions.mission.current = task.seq
+        if isinstance(task, MissionExecutor):
+            self.missions.mission.current = task.seq  # where a paused mission resumes
         return sp
 
     def _manual(self, mode: FlightMode, s: NavState, dt: float, manual: st.ManualControl | None) -> Setpoint:

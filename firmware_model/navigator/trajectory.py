@@ -33,16 +33,20 @@ class StraightLine:
         self.speed = max(0.1, speed)
 
     def step(self, dt: float) -> tuple[Vec3, Vec3, Vec3]:
-        remaining = self.length - self.s
-        v_target = min(self.speed, math.sqrt(2.0 * self.accel * max(remaining, 0.0)))
-        dv = max(-self.accel * dt, min(self.accel * dt, v_target - self.v))
-        self.v += dv
-        self.a = dv / dt if dt > 0 else 0.0
-        self.s = min(self.length, self.s + self.v * dt)
         if self.s >= self.length:
-            self.v, self.a = 0.0, 0.0
+            self.v, self.a = 0.0, 0.0  # arrived at no more than accel * dt: stopping is within the limit
+        else:
+            # The fastest speed from which braking at accel in steps of dt still stops at the goal,
+            # v^2 / (2 accel) + v dt / 2 = remaining: sqrt(2 accel remaining) would arrive too fast.
+            h = 0.5 * self.accel * dt
+            v_target = min(self.speed, math.sqrt(h * h + 2.0 * self.accel * (self.length - self.s)) - h)
+            dv = max(-self.accel * dt, min(self.accel * dt, v_target - self.v))
+            self.v += dv
+            self.a = dv / dt if dt > 0 else 0.0
+            self.s = min(self.length, self.s + self.v * dt)
         u, s = self.direction, self.s
-        pos = (self.start[0] + u[0] * s, self.start[1] + u[1] * s, self.start[2] + u[2] * s)
+        pos = self.goal if s >= self.length else (self.start[0] + u[0] * s, self.start[1] + u[1] * s,
+                                                  self.start[2] + u[2] * s)
         return pos, (u[0] * self.v, u[1] * self.v, u[2] * self.v), (u[0] * self.a, u[1] * self.a, u[2] * self.a)
 
     def setpoint(self, dt: float, yaw: float = math.nan) -> TrajectorySetpoint:

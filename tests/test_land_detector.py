@@ -1,0 +1,133 @@
+"""Land detector: landed from the vehicle's own dynamics (low thrust, no motion, for the trigger time)."""
+
+import pytest
+
+from firmware_model.commander.land_detector import LandDetector, LandDetectorInput
+
+HOVER, MIN = 0.318, 0.12  # the quad_x airframe's MPC_THR_HOVER and MPC_THR_MIN
+DT = 0.02  # the 50 Hz commander rate
+
+
+def _input(t, armed=True, thrust=MIN, vz=0.0, vxy=0.0, height=0.0):
+    return LandDetectorInput(time=t, armed=armed, thrust=thrust, hover_thrust=HOVER, min_thrust=MIN,
+                             vertical_speed=vz, horizontal_speed=vxy, height=height)
+
+
+def _feed(det, start, duration, **kw):
+    """Updates every DT over [start, start + duration); the outputs."""
+    n = round(duration / DT)
+    return [det.update(_input(start + k * DT, **kw)) for k in range(n)]
+
+
+def _airborne(det, t=0.0) -> float:
+    """Take off: climb with real thrust until airborne; returns the time after."""
+    out = _feed(det, t, 1.0, thrust=0.6, vz=-1.0, height=0.5)
+    assert not out[-1].landed
+    return t + 1.0
+
+
+def test_starts_landed():
+    assert LandDetector().landed
+
+
+def test_disarmed_is_landed_whatever_the_motion():
+    det = LandDetector()
+    for out in _feed(det, 0.0, 2.0, armed=False, thrust=0.9, vz=-3.0, vxy=5.0, height=10.0):
+        assert out.landed and out.ground_contact and out.maybe_landed
+    assert det.landed
+
+
+def test_disarming_in_the_air_is_landed_at_once():
+    det = LandDetector()
+    t = _airborne(det)
+    out = det.update(_input(t, armed=False, thrust=HOVER, vz=2.0, height=5.0))
+    assert out.landed and det.landed
+
+
+def test_idle_on_the_ground_stays_landed():
+    det = LandDetector()
+    assert all(out.landed for out in _feed(det, 0.0, 5.0, thrust=MIN))
+
+
+def test_take_off_needs_both_climb_and_thrust():
+    det = LandDetector()
+    # Pushing on the ground with thrust but not moving: still landed.
+    assert all(o.landed for o in _feed(det, 0.0, 2.0, thrust=0.9))
+    # Lifted (or bounced) without thrust: still landed.
+    assert all(o.landed for o in _feed(det, 2.0, 2.0, thrust=0.2 * HOVER, vz=-1.0, height=0.5))
+    # Climbing with thrust: airborne at once.
+    out = det.update(_input(4.0, thrust=HOVER, vz=-0.5))
+    assert not out.landed
+
+
+def test_risen_clear_of_the_ground_with_thrust_is_airborne():
+    det = LandDetector()
+    assert not det.update(_input(0.0, thrust=HOVER, vz=0.0, height=0.4)).landed
+
+
+def test_landing_declared_after_the_trigger_time_of_low_thrust_and_no_motion():
+    det = LandDetector()
+    t0 = _airborne(det)
+    landed_at = None
+    for k in range(100):
+        t = t0 + k * DT
+        out = det.update(_input(t, thrust=MIN, vz=0.1, vxy=0.2))
+        assert out.maybe_landed and out.ground_contact
+        if out.landed:
+            landed_at = t
+            break
+    assert landed_at is not None
+    assert landed_at - t0 == pytest.approx(det.trigger_time, abs=DT + 1e-9)
+    assert landed_at - t0 >= det.trigger_time - 1e-9
+
+
+def test_trigger_time_is_configurable():
+    det = LandDetector(trigger_time=1.5)
+    t0 = _airborne(det)
+    outs = _feed(det, t0, 1.4, thrust=MIN)
+    assert not any(o.landed for o in outs)
+    assert _feed(det, t0 + 1.4, 0.2, thrust=MIN)[-1].landed
+
+
+def test_hover_does_not_count_as_landed():
+    det = LandDetector()
+    t0 = _airborne(det)
+    outs = _feed(det, t0, 10.0, thrust=HOVER, vz=0.0, vxy=0.0, height=2.0)
+    assert not any(o.landed or o.maybe_landed or o.ground_contact for o in outs)
+
+
+def test_brief_still_moments_in_flight_do_not_add_up():
+    det = LandDetector()
+    t = _airborne(det)
+    for _ in range(10):  # ten 0.3 s moments of low thrust and no motion, each followed by motion
+        assert not any(o.landed for o in _feed(det, t, 0.3, thrust=MIN, height=2.0))
+        t += 0.3
+        assert not any(o.landed for o in _feed(det, t, 0.1, thrust=HOVER, vz=1.0, height=2.0))
+        t += 0.1
+    assert not det.landed
+
+
+@pytest.mark.parametrize("motion", [{"vz": 1.0}, {"vz": -1.0}, {"vxy": 2.0}])
+def test_low_thrust_while_moving_is_not_a_landing(motion):
+    det = LandDetector()
+    t0 = _airborne(det)
+    outs = _feed(det, t0, 3.0, thrust=MIN, height=3.0, **motion)
+    assert not any(o.landed or o.ground_contact for o in outs)
+
+
+def test_thrust_above_the_low_band_is_not_a_landing():
+    det = LandDetector()
+    t0 = _airborne(det)
+    # Still, and below 0.6 hover (ground contact), but above the low-thrust band: never landed.
+    band_top = MIN + 0.3 * (HOVER - MIN)
+    outs = _feed(det, t0, 3.0, thrust=band_top + 0.01)
+    assert all(o.ground_contact and not o.maybe_landed and not o.landed for o in outs)
+
+
+def test_lands_again_after_a_second_flight():
+    det = LandDetector()
+    t = _airborne(det)
+    assert _feed(det, t, 1.0, thrust=MIN)[-1].landed
+    t = _airborne(det, t + 1.0)
+    assert not _feed(det, t, 0.3, thrust=MIN)[-1].landed  # the timer starts afresh
+    assert _feed(det, t + 0.3, 0.5, thrust=MIN)[-1].landed
