@@ -199,6 +199,11 @@ class Autopilot:
     def on_esc_telemetry(self, telemetry: tuple[EscTelemetry, ...]) -> None:
         self._esc_telemetry = telemetry
 
+    @property
+    def esc_telemetry(self) -> tuple[EscTelemetry, ...]:
+        """The latest report of each ESC (empty without ESC telemetry)."""
+        return self._esc_telemetry
+
     def set_offboard(self, setpoint: Setpoint) -> None:
         self._offboard, self._offboard_time = setpoint, self.now
 
@@ -438,7 +443,8 @@ class Autopilot:
         if e is None or self.home is None:
             return denied("takeoff denied: no position estimate")
         if math.isfinite(cmd.param7):
-            height = cmd.param7 - self.home.alt
+            relative = cmd.frame in (mav.MAV_FRAME_GLOBAL_RELATIVE_ALT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+            height = cmd.param7 if relative else cmd.param7 - self.home.alt
             if not (0.5 <= height <= 1000.0):
                 return denied(f"takeoff denied: altitude {cmd.param7:.1f} m is {height:.1f} m above home")
         else:
@@ -497,7 +503,7 @@ class Autopilot:
         if isinstance(target, CommandAck):
             return target
         speed = cmd.param1 if math.isfinite(cmd.param1) and cmd.param1 > 0 else -1.0
-        yaw = math.radians(cmd.param4) if math.isfinite(cmd.param4) else math.nan
+        yaw = cmd.param4 if math.isfinite(cmd.param4) else math.nan  # rad, as PX4 reads it and MAVSDK sends it
         return self._switch(FlightMode.HOLD, RepositionRequest(target, speed, yaw))
 
     def _cmd_orbit(self, cmd: VehicleCommand) -> CommandAck:

@@ -6,6 +6,7 @@ Machines are shared and noisy: each figure is the best of a few repeats.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -130,6 +131,66 @@ def closed_loop_profile(seconds: float) -> list[tuple[str, float]]:
     return sorted(((k, v / whole) for k, v in totals.items()), key=lambda kv: -kv[1])
 
 
+BENCH_INSTANCE = 97  # ports 14637 / 14647: out of the way of a vehicle on the defaults
+
+
+def _vehicle(*flags: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "mavquad", "run", "--instance", str(BENCH_INSTANCE), *flags],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def command_ack_round_trips(count: int = 500) -> list[float] | None:
+    """COMMAND_LONG -> COMMAND_ACK wall seconds on loopback, against `mavquad run` at speed-up 1."""
+    from pymavlink import mavutil
+    from pymavlink.dialects.v20 import common as mav
+
+    proc = _vehicle("--speedup", "1")
+    link = mavutil.mavlink_connection(f"udpin:127.0.0.1:{14540 + BENCH_INSTANCE}", source_system=245,
+                                      source_component=190)
+    try:
+        if link.wait_heartbeat(timeout=30) is None:
+            return None
+        times = []
+        for i in range(count):
+            t0 = time.perf_counter()
+            # A harmless command: ask for one AUTOPILOT_VERSION, different confirmation each time.
+            link.mav.command_long_send(BENCH_INSTANCE + 1, 1, mav.MAV_CMD_REQUEST_MESSAGE, i % 200, 148, 0, 0, 0, 0,
+                                       0, 0)
+            ack = link.recv_match(type="COMMAND_ACK", blocking=True, timeout=2.0)
+            if ack is None:
+                return None
+            times.append(time.perf_counter() - t0)
+        return times
+    finally:
+        link.close()
+        _stop(proc)
+
+
+def mission_at_max_speed() -> tuple[float, float] | None:
+    """(wall s, simulated s) of ground_scripts.mission (MAVSDK) against `mavquad run --speedup max`."""
+    proc = _vehicle("--speedup", "max")
+    try:
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "ground_scripts.mission", "--connect",
+                              f"udpin://0.0.0.0:{14540 + BENCH_INSTANCE}"], capture_output=True, text=True,
+                             timeout=600)
+        wall = time.perf_counter() - t0
+        if out.returncode != 0:
+            return None
+        found = re.search(r"mission time \(start to disarm\)\D*([0-9.]+)", out.stdout)
+        return wall, float(found.group(1)) if found else float("nan")
+    finally:
+        _stop(proc)
+
+
 def run_benchmarks(frame: Frame, seconds: float = 20.0) -> None:
     steps = max(1000, int(seconds * RATE))
     print(f"mavquad bench: frame {frame.name}, physics {RATE:.0f} Hz RK4, {steps} steps per figure, best of 3")
@@ -148,3 +209,18 @@ def run_benchmarks(frame: Frame, seconds: float = 20.0) -> None:
     print("  where the closed loop's time goes (profiled, self time):")
     for stage, share in closed_loop_profile(min(seconds, 10.0)):
         print(f"    {100 * share:5.1f} %  {stage}")
+    acks = command_ack_round_trips()
+    if acks is None:
+        print("  COMMAND_LONG -> ACK round trip: no answer from `mavquad run`")
+    else:
+        acks.sort()
+        p50, p99 = acks[len(acks) // 2], acks[int(0.99 * (len(acks) - 1))]
+        print(f"  COMMAND_LONG -> ACK round trip     p50 {p50 * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms "
+              f"({len(acks)} commands, loopback, speed-up 1)")
+    mission = mission_at_max_speed()
+    if mission is None:
+        print("  MAVSDK mission at --speedup max: the mission script failed")
+    else:
+        wall, sim = mission
+        print(f"  MAVSDK mission at --speedup max    {wall:.1f} s wall for {sim:.0f} s simulated "
+              f"(start to disarm; {sim / wall:.1f}x real time with MAVSDK attached, wall time incl. connecting)")

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from .plant.frame import DEFAULT_FRAME, FrameError, load_frame
+from .run import add_arguments as add_run_arguments
 
 
 def _cmd_linearize(args) -> int:
@@ -69,6 +70,78 @@ def _cmd_goals(args) -> int:
     return 0
 
 
+def _cmd_run(args) -> int:
+    from .run import run
+
+    return run(args)
+
+
+def _cmd_demo(args) -> int:
+    """`mavquad run` as a subprocess, ground_scripts.mission against it over UDP, then its flight log plotted."""
+    import signal
+    import subprocess
+    import time
+
+    from ground_scripts import mission
+
+    from .flightlog import FlightLog
+    from .plot import plot_log
+    from .run import API_PORT, UsageError, parse_speedup
+
+    try:
+        parse_speedup(args.speedup)
+    except UsageError as exc:
+        print(f"mavquad demo: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.time()
+    vehicle_output = out / "vehicle.txt"
+    command = [sys.executable, "-m", "mavquad", "run", "--speedup", args.speedup, "--instance", str(args.instance),
+               "--log-dir", str(out)]
+    print(f"mavquad demo: starting the vehicle ({' '.join(command[1:])}; its output in {vehicle_output})", flush=True)
+    with open(vehicle_output, "w") as sink:
+        vehicle = subprocess.Popen(command, stdout=sink, stderr=subprocess.STDOUT)
+        try:
+            status = mission.main(["--connect", f"udpin://127.0.0.1:{API_PORT + args.instance}",
+                                   "--connect-timeout", "30", "--api", args.api])
+        finally:
+            vehicle.send_signal(signal.SIGTERM)  # clean shutdown: the vehicle writes its logs
+            try:
+                vehicle.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                vehicle.kill()
+                vehicle.wait()
+    if vehicle.returncode != 0:
+        print(f"mavquad demo: the vehicle exited with status {vehicle.returncode}; see {vehicle_output}",
+              file=sys.stderr)
+        return status or 1
+    logs = [p for p in out.glob(f"mavquad-*-sys{args.instance + 1}.npz") if p.stat().st_mtime >= started - 1]
+    if not logs:
+        print(f"mavquad demo: the vehicle wrote no flight log in {out}", file=sys.stderr)
+        return status or 1
+    log_path = max(logs, key=lambda p: p.stat().st_mtime)
+    png = plot_log(FlightLog.load(log_path), log_path.with_suffix(".png"), f"mavquad demo: mission ({args.api})")
+    tlogs = sorted(out.glob(log_path.stem + ".tlog"))
+    print(f"mavquad demo: flight log {log_path}, plot {png}" + (f", MAVLink log {tlogs[0]}" if tlogs else ""))
+    return status
+
+
+def _one_line_error(parser: argparse.ArgumentParser):
+    def error(message: str):
+        parser.exit(2, f"{parser.prog}: {message}\n")
+
+    return error
+
+
+def _cmd_health(args) -> int:
+    from .health import vehicle_heard
+
+    ok = vehicle_heard(args.host, args.port, args.timeout)
+    print(f"vehicle {'up' if ok else 'not heard'} on {args.host}:{args.port}")
+    return 0 if ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mavquad", description="A Python SITL quadcopter that speaks MAVLink.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -87,16 +160,38 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("log", help="flight log (.npz) written by a simulation")
     plot.add_argument("--out", help="PNG file (default: the log's name with .png)")
     plot.set_defaults(func=_cmd_plot)
+    health = sub.add_parser("health", help="exit 0 when a vehicle answers a heartbeat on HOST:PORT (containers)")
+    health.add_argument("--host", default="127.0.0.1")
+    health.add_argument("--port", type=int, default=14580, help="the vehicle's listen port (default 14580)")
+    health.add_argument("--timeout", type=float, default=3.0, help="seconds to wait (default 3)")
+    health.set_defaults(func=_cmd_health)
     goals = sub.add_parser("goals", help="fly seed 001's three flight goals in-process; write logs and plots")
     goals.add_argument("--out", default="out/goals", help="folder for the logs and plots")
     goals.add_argument("--hover-seconds", type=float, default=120.0, help="length of the goal-1 hover")
     goals.set_defaults(func=_cmd_goals)
+    run = sub.add_parser("run", help="run one vehicle on MAVLink (PX4 personality) until Ctrl-C or SIGTERM")
+    add_run_arguments(run)
+    run.error = _one_line_error(run)
+    run.set_defaults(func=_cmd_run)
+    demo = sub.add_parser("demo", help="start a vehicle, fly the MAVSDK mission script against it, plot the flight")
+    demo.add_argument("--speedup", default="10", metavar="X|max", help="the vehicle's speed-up (default 10)")
+    demo.add_argument("--instance", type=int, default=0, choices=range(250), metavar="N",
+                      help="vehicle instance: system id N+1, MAVSDK port 14540+N (default 0)")
+    demo.add_argument("--api", choices=("raw", "mission"), default="raw",
+                      help="mission via mission_raw with loiter turns (default) or the Mission plugin")
+    demo.add_argument("--out", default="out/demo", help="folder for the flight log, MAVLink log and plot")
+    demo.set_defaults(func=_cmd_demo)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        if args.command == "run":
+            print(f"mavquad run: unrecognized arguments: {' '.join(extra)}", file=sys.stderr)
+            return 2
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except FrameError as exc:

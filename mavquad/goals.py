@@ -101,7 +101,7 @@ def manoeuvre(seed: int = 14):
     sim = ready_vehicle(SimulationConfig(seed=seed))
     take_off(sim, 1.0)
     lat, lon, alt = global_point(sim, 5.0, 0.0, 1.0)
-    command(sim, mav.MAV_CMD_DO_REPOSITION, -1, 1, 0, 90.0, lat, lon, alt)
+    command(sim, mav.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.pi / 2, lat, lon, alt)  # yaw in rad
     sim.run_for(12.0)
     yaw = sim.plant.truth().euler[2]
     command(sim, mav.MAV_CMD_NAV_LAND)

@@ -12,7 +12,7 @@ def _flight(config: SimulationConfig):
     sim = ready_vehicle(config)
     take_off(sim, 2.0, settle=1.0)
     lat, lon, alt = global_point(sim, 4.0, -2.0, 3.0)
-    assert sim.command(mav.MAV_CMD_DO_REPOSITION, -1, 1, 0, 45.0, lat, lon, alt).accepted
+    assert sim.command(mav.MAV_CMD_DO_REPOSITION, -1, 1, 0, 0.8, lat, lon, alt).accepted
     sim.run_for(6.0)
     return sim
 

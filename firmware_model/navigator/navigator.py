@@ -101,6 +101,7 @@ class Navigator:
     # -- mode changes --------------------------------------------------------------------------
     def set_mode(self, mode: FlightMode, s: NavState, request: ModeRequest = None) -> None:
         p, accel = self._p, self._p("MPC_ACC_HOR")
+        self.requests.clear()  # what the old task asked for (a finished take-off's Hold) no longer holds
         self.mode = mode
         self._yaw_sp, self._hold_xy, self._hold_z = s.yaw, None, None
         if mode is FlightMode.TAKEOFF:

@@ -1,0 +1,177 @@
+"""COMMAND_LONG / COMMAND_INT: decode, run, answer with exactly one COMMAND_ACK.
+
+Commands addressed to another system or component are ignored. The ACK goes
+back to the sender's link and peer, from component 1, naming the sender as
+target (what MAVSDK matches). Vehicle commands go to the firmware; the
+MAVLink-level ones (message intervals and requests, capabilities) are
+answered here, and failure injection goes to the simulation, which owns the
+simulated hardware. A refusal (DENIED, FAILED) also says why in a
+STATUSTEXT; the firmware does that for its own commands.
+
+Retransmissions: a client whose ACK got lost sends the identical command
+again. Within DUPLICATE_WINDOW wall seconds, and while the vehicle's mode
+and arming are still what the first one left, an identical command from the
+same sender gets the first ACK again and is not run twice (requests for
+messages are simply answered again).
+
+COMMAND_INT: x/y are degE7 in global frames (INT32_MAX / INT32_MIN mean
+"not given"), handed on in degrees. Wire quirks fixed here, before the
+firmware sees the command:
+- DO_ORBIT: z is AMSL whatever the frame says (MAVSDK sends frame 3 with an AMSL z).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from typing import Callable
+
+from firmware_model.commander.commander import ACCEPTED, CommandAck, denied
+from firmware_model.commands import VehicleCommand
+from firmware_model.navigator.mission import GLOBAL_FRAMES
+
+from .dialect import MAV_COMP_ID_AUTOPILOT1, mavlink
+from .router import Origin, Router
+from .streams import StreamScheduler
+from .telemetry import Telemetry
+
+DUPLICATE_WINDOW = 1.0  # s wall
+INT32_MAX, INT32_MIN = 2 ** 31 - 1, -(2 ** 31)
+# Answered again on every request: asking twice is how clients retry them.
+_REQUESTS = frozenset({mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+                       mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL,
+                       mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION})
+_SAY = (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED)
+
+
+def _unset_if_invalid(v: int) -> float:
+    return math.nan if v in (INT32_MAX, INT32_MIN) else v * 1e-7
+
+
+def decode_command(msg) -> VehicleCommand:
+    """A COMMAND_LONG or COMMAND_INT as the firmware's VehicleCommand (wire quirks fixed)."""
+    src_sys, src_comp = msg.get_srcSystem(), msg.get_srcComponent()
+    if msg.get_msgId() == mavlink.MAVLINK_MSG_ID_COMMAND_INT:
+        frame = msg.frame
+        if frame in GLOBAL_FRAMES:
+            p5, p6 = _unset_if_invalid(msg.x), _unset_if_invalid(msg.y)
+        else:
+            p5, p6 = float(msg.x), float(msg.y)
+        params = [msg.param1, msg.param2, msg.param3, msg.param4, p5, p6, msg.z]
+    else:
+        frame = mavlink.MAV_FRAME_GLOBAL
+        params = [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7]
+    command = msg.command
+    if command == mavlink.MAV_CMD_DO_ORBIT:
+        frame = mavlink.MAV_FRAME_GLOBAL
+    return VehicleCommand(command, *params, frame=frame, source_system=src_sys, source_component=src_comp)
+
+
+class CommandService:
+    def __init__(self, sim, router: Router, telemetry: Telemetry, streams: StreamScheduler,
+                 wall: Callable[[], float]):
+        self.sim = sim
+        self.autopilot = sim.autopilot
+        self.router = router
+        self.telemetry = telemetry
+        self.streams = streams
+        self.wall = wall
+        # sender -> (command key, wall time, ACK, (mode, armed) it left)
+        self._recent: dict[tuple[int, int], tuple[bytes, float, CommandAck, tuple]] = {}
+        self._local = {
+            mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_message_interval,
+            mavlink.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_message_interval,
+            mavlink.MAV_CMD_REQUEST_MESSAGE: self._request_message,
+            mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: self._request_capabilities,
+            mavlink.MAV_CMD_GET_HOME_POSITION: self._get_home_position,
+            mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION: self._protocol_version,
+            mavlink.MAV_CMD_INJECT_FAILURE: self._inject_failure,
+        }
+
+    def addressed_to_us(self, msg) -> bool:
+        return (msg.target_system in (0, self.router.system_id)
+                and msg.target_component in (0, MAV_COMP_ID_AUTOPILOT1))
+
+    def handle(self, msg, origin: Origin) -> None:
+        if not self.addressed_to_us(msg):
+            return
+        self.telemetry.refresh()
+        cmd = decode_command(msg)
+        sender = (cmd.source_system, cmd.source_component)
+        key = struct.pack("<I7dB", cmd.command, cmd.param1, cmd.param2, cmd.param3, cmd.param4, cmd.param5,
+                          cmd.param6, cmd.param7, cmd.frame & 0xFF)
+        now = self.wall()
+        previous = self._recent.get(sender)
+        if (cmd.command not in _REQUESTS and previous is not None and previous[0] == key
+                and now - previous[1] <= DUPLICATE_WINDOW and previous[3] == self._state()):
+            self._ack(cmd, previous[2], origin)
+            return
+        local = self._local.get(cmd.command)
+        follow_up: list = []
+        if local is not None:
+            ack, follow_up = local(cmd)
+            if ack.result in _SAY and ack.reason:
+                self.autopilot.commander.say(mavlink.MAV_SEVERITY_WARNING, ack.reason[:50])
+        else:
+            ack = self.autopilot.handle_command(cmd)
+            if ack.accepted and cmd.command == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
+                self.telemetry.refresh()
+                follow_up = [self.telemetry.mission_current()]
+        self._recent[sender] = (key, now, ack, self._state())
+        self._ack(cmd, ack, origin)
+        for reply in follow_up:
+            self.router.send(reply, origin)
+
+    def _state(self) -> tuple:
+        c = self.autopilot.commander
+        return c.mode, c.armed
+
+    def _ack(self, cmd: VehicleCommand, ack: CommandAck, origin: Origin) -> None:
+        self.router.send(mavlink.MAVLink_command_ack_message(
+            cmd.command, ack.result, 0, 0, cmd.source_system, cmd.source_component), origin)
+
+    # -- commands answered at the MAVLink level ------------------------------------------------
+    def _message_id(self, value: float) -> int | None:
+        return int(value) if math.isfinite(value) and 0 <= value < 2 ** 24 else None
+
+    def _set_message_interval(self, cmd: VehicleCommand):
+        msg_id = self._message_id(cmd.param1)
+        if msg_id is None or not self.streams.set_interval(msg_id, cmd.param2, self.sim.time):
+            return CommandAck(mavlink.MAV_RESULT_UNSUPPORTED, f"message {cmd.param1:g} is not streamed"), []
+        return ACCEPTED, []
+
+    def _get_message_interval(self, cmd: VehicleCommand):
+        msg_id = self._message_id(cmd.param1)
+        if msg_id is None or not self.streams.knows(msg_id):
+            return CommandAck(mavlink.MAV_RESULT_UNSUPPORTED, f"message {cmd.param1:g} is not streamed"), []
+        return ACCEPTED, [mavlink.MAVLink_message_interval_message(msg_id, self.streams.interval_us(msg_id))]
+
+    def _send_one(self, msg_id: int):
+        if msg_id not in self.telemetry.builders:
+            return CommandAck(mavlink.MAV_RESULT_UNSUPPORTED, f"message {msg_id} not supported"), []
+        message = self.telemetry.build(msg_id)
+        if message is None:
+            return CommandAck(mavlink.MAV_RESULT_TEMPORARILY_REJECTED, f"message {msg_id} not available yet"), []
+        return ACCEPTED, [message]
+
+    def _request_message(self, cmd: VehicleCommand):
+        msg_id = self._message_id(cmd.param1)
+        if msg_id is None:
+            return denied(f"request message: bad message id {cmd.param1}"), []
+        return self._send_one(msg_id)
+
+    def _request_capabilities(self, cmd: VehicleCommand):
+        if cmd.param1 != 1.0:
+            return ACCEPTED, []  # param1 0: "do not send", as the spec says
+        return self._send_one(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+
+    def _get_home_position(self, cmd: VehicleCommand):
+        return self._send_one(mavlink.MAVLINK_MSG_ID_HOME_POSITION)
+
+    def _protocol_version(self, cmd: VehicleCommand):
+        # PROTOCOL_VERSION (300) is not in the dialect; MAVLink 2 is spoken from the first frame anyway.
+        return CommandAck(mavlink.MAV_RESULT_UNSUPPORTED, "PROTOCOL_VERSION not supported"), []
+
+    def _inject_failure(self, cmd: VehicleCommand):
+        return self.sim.inject_failure(cmd.param1, cmd.param2, cmd.param3), []
+

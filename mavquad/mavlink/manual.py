@@ -1,0 +1,82 @@
+"""Pilot input from MAVLink: MANUAL_CONTROL (a joystick) and RC_CHANNELS_OVERRIDE (a radio).
+
+MANUAL_CONTROL axes go to the firmware as sent (x pitch forward +, y roll
+right +, z throttle 0..1000 with 500 = centre, r yaw right +); an axis flagged
+invalid (INT16_MAX) reads as centred, and a message with no valid stick axis
+is no input at all.
+
+RC_CHANNELS_OVERRIDE pulse widths are mapped like an RC receiver's: the
+channel of each stick is RC_MAP_ROLL/PITCH/THROTTLE/YAW (channels 1, 2, 3, 4,
+AETR, where a map is 0 = unassigned), and each is normalised with
+RCn_MIN/TRIM/MAX/REV. Pitch follows the common radio convention (and
+ArduPilot's, which MAVProxy's `rc` command users know): a lower pulse is
+stick forward; RCn_REV = -1 flips it. Values 0 and 65535 (and anything
+outside 800..2200 us) mean "no value" for that channel.
+
+COM_RC_IN_MODE picks the sources, as in PX4: 0 radio only, 1 joystick only,
+2 and 3 either, 4 none.
+"""
+
+from __future__ import annotations
+
+from firmware_model.navigator.sticks import ManualControl
+
+INT16_MAX = 32767
+PULSE_MIN, PULSE_MAX = 800, 2200  # us: outside this a channel carries no value
+DEFAULT_MAP = {"ROLL": 1, "PITCH": 2, "THROTTLE": 3, "YAW": 4}
+
+
+def from_manual_control(msg) -> ManualControl | None:
+    x, y, z, r = msg.x, msg.y, msg.z, msg.r
+    if all(v == INT16_MAX for v in (x, y, z, r)):
+        return None
+    return ManualControl(x=0.0 if x == INT16_MAX else float(x), y=0.0 if y == INT16_MAX else float(y),
+                         z=500.0 if z == INT16_MAX else float(z), r=0.0 if r == INT16_MAX else float(r))
+
+
+def override_channels(msg) -> tuple[int, ...]:
+    """The pulse widths an RC_CHANNELS_OVERRIDE carries, channel 1 first; 0 where it carries none."""
+    raw = [getattr(msg, f"chan{i}_raw", 0) for i in range(1, 19)]
+    return tuple(v if PULSE_MIN <= v <= PULSE_MAX else 0 for v in raw)
+
+
+def _channel(params, function: str) -> int:
+    assigned = int(params.get(f"RC_MAP_{function}"))
+    return assigned if assigned > 0 else DEFAULT_MAP[function]
+
+
+def _centred(params, ch: int, pulse: float) -> float:
+    lo, trim, hi = params.get(f"RC{ch}_MIN"), params.get(f"RC{ch}_TRIM"), params.get(f"RC{ch}_MAX")
+    if pulse >= trim:
+        v = (pulse - trim) / max(hi - trim, 1.0)
+    else:
+        v = (pulse - trim) / max(trim - lo, 1.0)
+    return max(-1.0, min(1.0, v)) * params.get(f"RC{ch}_REV")
+
+
+def _throttle(params, ch: int, pulse: float) -> float:
+    lo, hi = params.get(f"RC{ch}_MIN"), params.get(f"RC{ch}_MAX")
+    v = max(0.0, min(1.0, (pulse - lo) / max(hi - lo, 1.0)))
+    return v if params.get(f"RC{ch}_REV") > 0 else 1.0 - v
+
+
+def from_rc_channels(channels: tuple[int, ...], params) -> ManualControl | None:
+    """Override pulse widths -> stick axes; None when no stick channel has a value."""
+    def pulse(function: str) -> tuple[int, int]:
+        ch = _channel(params, function)
+        return ch, channels[ch - 1] if ch <= len(channels) else 0
+
+    roll, pitch, throttle, yaw = (pulse(f) for f in ("ROLL", "PITCH", "THROTTLE", "YAW"))
+    if not any(p for _, p in (roll, pitch, throttle, yaw)):
+        return None
+    return ManualControl(
+        x=-1000.0 * _centred(params, *pitch) if pitch[1] else 0.0,
+        y=1000.0 * _centred(params, *roll) if roll[1] else 0.0,
+        z=1000.0 * _throttle(params, *throttle) if throttle[1] else 500.0,
+        r=1000.0 * _centred(params, *yaw) if yaw[1] else 0.0)
+
+
+def sources(params) -> tuple[bool, bool]:
+    """(radio override allowed, joystick allowed) under COM_RC_IN_MODE."""
+    mode = int(params.get("COM_RC_IN_MODE"))
+    return mode in (0, 2, 3), mode in (1, 2, 3)

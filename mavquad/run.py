@@ -1,0 +1,210 @@
+"""`mavquad run`: one simulated vehicle on MAVLink until Ctrl-C or SIGTERM.
+
+Defaults follow PX4 SITL: system id 1, component 1, sending to
+127.0.0.1:14550 (ground stations) and 127.0.0.1:14540 (MAVSDK and other API
+clients), each from its own local socket and answering whoever talks to it
+there. `--instance N` makes the system id N+1 and adds N to every port
+(the defaults and those given with --out/--listen), so N vehicles run side
+by side. Shutdown (SIGINT, SIGTERM) is clean: parameters saved, the tlog and
+flight log written, exit status 0. Bad arguments: one line on stderr, exit
+status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+
+GCS_PORT, API_PORT = 14550, 14540
+MAX_INSTANCE = 249  # system id up to 250, MAV_SYS_ID's range
+
+
+class UsageError(ValueError):
+    """A bad command-line value; its text is the one-line reason."""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--instance", default="0", help="N: system id N+1, every port + N (default 0)")
+    p.add_argument("--out", action="append", default=[], metavar="URL",
+                   help="extra link: udp:HOST:PORT (send to), udpin:HOST:PORT (listen), tcpin:HOST:PORT "
+                        "(TCP server); repeatable")
+    p.add_argument("--listen", action="append", default=[], metavar="URL",
+                   help="extra link to listen on (udpin:HOST:PORT or tcpin:HOST:PORT); repeatable")
+    p.add_argument("--speedup", default="1", metavar="X|max", help="simulated seconds per wall second (default 1)")
+    p.add_argument("--home", default="47.397742,8.545594,488,0", metavar="LAT,LON,ALT,YAW",
+                   help="start position: deg, deg, m AMSL, deg (default PX4's Zurich)")
+    p.add_argument("--frame", default="quad_x", help="built-in frame name or frame file (TOML)")
+    p.add_argument("--params", metavar="FILE", help="persistent parameter file: loaded at start, saved on change")
+    p.add_argument("--wipe", action="store_true", help="reset the parameter file to the defaults")
+    p.add_argument("--seed", default="0", help="random seed of the sensor noise and wind (default 0)")
+    p.add_argument("--wind", metavar="SPEED,DIR[,TURB]", help="wind: m/s, deg it blows from, m/s gusts")
+    p.add_argument("--log-dir", metavar="DIR", help="write a .tlog of all MAVLink traffic and the flight log here")
+    p.add_argument("--esc", default="pwm", help="motor outputs: pwm or can (DroneCAN)")
+    p.add_argument("--signing-key", metavar="KEY",
+                   help="MAVLink 2 signing: 64 hex digits or a passphrase; unsigned input is rejected")
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f"{what}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{what}: {text!r} is not a finite number")
+    return value
+
+
+def _integer(text: str, what: str, lo: int, hi: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise UsageError(f"{what}: {text!r} is not an integer") from None
+    if not lo <= value <= hi:
+        raise UsageError(f"{what}: {value} outside {lo}..{hi}")
+    return value
+
+
+def _numbers(text: str, what: str, counts: tuple[int, ...]) -> list[float]:
+    fields = text.split(",")
+    if len(fields) not in counts:
+        raise UsageError(f"{what}: expected {' or '.join(map(str, counts))} comma-separated numbers, got {text!r}")
+    return [_number(f, what) for f in fields]
+
+
+def parse_speedup(text: str) -> float | None:
+    """`X` -> X, `max` -> None (as fast as possible)."""
+    if text.strip().lower() == "max":
+        return None
+    value = _number(text, "--speedup")
+    if value <= 0 or value > 1000:
+        raise UsageError(f"--speedup: {value:g} outside (0, 1000] (or 'max')")
+    return value
+
+
+def _options(args):
+    """Validated options from the parsed arguments; UsageError with the reason."""
+    from .geo import Home
+    from .mavlink.signing import signing_key
+    from .mavlink.transport import parse_link
+    from .plant.wind import WindConfig
+
+    instance = _integer(args.instance, "--instance", 0, MAX_INSTANCE)
+    speedup = parse_speedup(args.speedup)
+    home_fields = _numbers(args.home, "--home", (4,))
+    try:
+        home = Home(*home_fields)
+    except ValueError as exc:
+        raise UsageError(f"--home: {exc}") from None
+    wind = WindConfig()
+    if args.wind is not None:
+        wind_fields = _numbers(args.wind, "--wind", (2, 3))
+        try:
+            wind = WindConfig(*wind_fields)
+        except ValueError as exc:
+            raise UsageError(f"--wind: {exc}") from None
+    seed = _integer(args.seed, "--seed", 0, 2 ** 63 - 1)
+    if args.esc not in ("pwm", "can"):
+        raise UsageError(f"--esc: expected pwm or can, got {args.esc!r}")
+    if args.wipe and args.params is None:
+        raise UsageError("--wipe: needs --params FILE (the file to reset)")
+    specs = [parse_link(f"udp:127.0.0.1:{GCS_PORT}", instance), parse_link(f"udp:127.0.0.1:{API_PORT}", instance)]
+    try:
+        specs += [parse_link(url, instance) for url in args.out]
+        listens = [parse_link(url, instance) for url in args.listen]
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if any(s.kind == "udpout" for s in listens):
+        raise UsageError("--listen: expected udpin:HOST:PORT or tcpin:HOST:PORT")
+    key = None
+    if args.signing_key is not None:
+        try:
+            key = signing_key(args.signing_key)
+        except ValueError as exc:
+            raise UsageError(f"--signing-key: {exc}") from None
+    return instance, speedup, home, wind, seed, specs + listens, key
+
+
+def run(args) -> int:
+    from .airframe import airframe_parameters
+    from .mavlink.dialect import mavlink
+    from .mavlink.transport import open_link
+    from .mavlink.vehicle import MavlinkVehicle, VehicleConfig
+    from .plant.frame import FrameError, load_frame
+    from .simulation import Simulation, SimulationConfig
+    from firmware_model.params.store import ParamStore
+
+    try:
+        instance, speedup, home, wind, seed, specs, key = _options(args)
+        frame = load_frame(args.frame)
+    except (UsageError, FrameError) as exc:
+        print(f"mavquad run: {exc}", file=sys.stderr)
+        return 2
+    system_id = instance + 1
+    params_path = Path(args.params) if args.params else None
+    store = ParamStore(airframe=airframe_parameters(frame), autosave_path=params_path)
+    warnings: list[str] = []
+    if params_path is not None:
+        if args.wipe:
+            try:
+                store.save(params_path)
+            except OSError as exc:
+                print(f"mavquad run: --params: cannot write {params_path}: {exc}", file=sys.stderr)
+                return 2
+        else:
+            warnings = store.load(params_path)
+    store.set("MAV_SYS_ID", system_id)  # as PX4 SITL does for its instance
+    sim = Simulation(SimulationConfig(frame=frame, seed=seed, home=home, wind=wind, esc=args.esc,
+                                      liveness_scale=speedup or 1.0), params=store)
+    links = []
+    try:
+        for spec in specs:
+            links.append(open_link(spec))
+    except OSError as exc:
+        for link in links:
+            link.close()
+        sim.close()
+        print(f"mavquad run: cannot open link {exc.strerror}", file=sys.stderr)
+        return 2
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    log_dir = Path(args.log_dir) if args.log_dir else None
+    tlog = log_dir / f"mavquad-{stamp}-sys{system_id}.tlog" if log_dir else None
+    vehicle = MavlinkVehicle(sim, links, VehicleConfig(system_id, speedup, key), tlog_path=tlog)
+
+    def shut_down(signum, frame_):
+        vehicle.stop()
+
+    previous = {s: signal.signal(s, shut_down) for s in (signal.SIGINT, signal.SIGTERM)}
+    for w in warnings:
+        print(f"mavquad run: parameters: {w}", file=sys.stderr)
+        vehicle.say(mavlink.MAV_SEVERITY_WARNING, f"Params: {w}")
+    print(f"mavquad run: system {system_id} ({frame.name}), speed-up {args.speedup}, links "
+          f"{', '.join(s.url for s in specs)}" + (", signing on" if key else ""), flush=True)
+    # Everything built so far lives for the whole run: keep it out of the collector's way, so a full
+    # collection over the imported libraries never stalls the loop for milliseconds.
+    gc.collect()
+    gc.freeze()
+    try:
+        vehicle.run()
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        vehicle.close()
+        status = 0
+        if params_path is not None:
+            try:
+                store.save(params_path)
+            except OSError as exc:
+                print(f"mavquad run: could not save parameters to {params_path}: {exc}", file=sys.stderr)
+                status = 1
+        if log_dir is not None and sim.log is not None:
+            sim.log.save(log_dir / f"mavquad-{stamp}-sys{system_id}.npz")
+        sim.close()
+    r = vehicle.router
+    print(f"mavquad run: stopped at {sim.time:.1f} s simulated; {r.sent} messages sent, {r.received} received, "
+          f"{r.bad_frames} bad frames dropped", flush=True)
+    return status
