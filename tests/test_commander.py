@@ -151,7 +151,7 @@ def test_force_arm_skips_the_checks(commander):
     assert commander.armed
 
 
-@pytest.mark.parametrize("mode", [FlightMode.RTL, FlightMode.LAND, FlightMode.ORBIT])
+@pytest.mark.parametrize("mode", [FlightMode.RTL, FlightMode.ORBIT])  # LAND: see test_manual_flight
 def test_arming_refused_in_modes_one_cannot_take_off_in(commander, mode):
     commander.set_mode(mode)
     ack = commander.arm(1.0, _preflight())

@@ -100,3 +100,17 @@ def test_gcs_link_loss_timeout_is_wall_clock_at_any_speed_up():
     # Then the client goes quiet for more than COM_DL_LOSS_T of its own seconds.
     assert sim.run_until(lambda s: s.autopilot.status().mode is FlightMode.LAND, 6.0 * 20.0)
     assert sim.time > 6 * 20.0 + 5.0 * 20.0 - 20.0
+
+
+def test_arms_again_after_an_automatic_landing():
+    """The mode stays LAND after landing; MAVSDK's arm() does not switch away from it first."""
+    sim = ready_vehicle(SimulationConfig(seed=57))
+    take_off(sim, 2.0)
+    assert sim.command(mav.MAV_CMD_NAV_LAND).accepted
+    assert sim.run_until(lambda s: not s.autopilot.status().armed, 30.0)
+    assert sim.autopilot.status().mode is FlightMode.LAND
+    sim.run_for(1.0)
+    ack = sim.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert ack.accepted, ack.reason
+    assert sim.command(mav.MAV_CMD_NAV_TAKEOFF).accepted
+    assert sim.run_until(lambda s: s.autopilot.status().mode is FlightMode.HOLD, 30.0)

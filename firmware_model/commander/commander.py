@@ -85,8 +85,11 @@ class Commander:
             if problem is not None:
                 self.say(mav.MAV_SEVERITY_CRITICAL, f"Arming denied: {problem}")
                 return denied(f"arming denied: {problem}")
+            # LAND too: after an automatic landing the mode stays LAND, and clients (MAVSDK's arm())
+            # arm again from there without switching first.
             if self.mode not in (FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.MISSION, FlightMode.POSCTL,
-                                 FlightMode.ALTCTL, FlightMode.STABILIZED, FlightMode.MANUAL, FlightMode.OFFBOARD):
+                                 FlightMode.ALTCTL, FlightMode.STABILIZED, FlightMode.MANUAL, FlightMode.OFFBOARD,
+                                 FlightMode.LAND):
                 return denied(f"arming denied: not in a mode one can arm in ({self.mode.name})")
         self.armed, self.armed_at, self.has_flown, self.terminated = True, now, False, False
         self.mode_changed = True
