@@ -34,6 +34,6 @@ def test_dronecan_bus_flies_the_same_trajectory_as_direct_pwm():
     position_error = np.linalg.norm(a[:, 1:4] - b[:, 1:4], axis=1)
     print(f"DroneCAN vs PWM: largest position difference {position_error.max() * 1000:.4f} mm")
     assert 0.0 < position_error.max() < 0.01  # quantised to 0.12 us steps: close, not identical
-    telemetry = can.autopilot._esc_telemetry
+    telemetry = can.autopilot.esc_telemetry
     can.close()
     assert len(telemetry) == 4 and all(t.rpm > 5000 for t in telemetry)  # esc.Status came back over the bus

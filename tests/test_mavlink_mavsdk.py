@@ -1,6 +1,6 @@
 """Unmodified MAVSDK (the native `mavsdk` 4.x package) against the vehicle over loopback UDP.
 
-The vehicle runs in a thread of this process at the stated speed-up; MAVSDK
+The vehicle runs in a thread of this process at the stated speed-ups (each test also at 10x); MAVSDK
 listens on its own port (udpin, as scripts do) and the vehicle sends to it.
 """
 
@@ -33,9 +33,10 @@ def _distance(a_lat, a_lon, b_lat, b_lon):
     return math.hypot(north, east)
 
 
-def test_connect_health_takeoff_goto_land_at_real_time():
+@pytest.mark.parametrize("speedup", [1.0, 10.0])
+def test_connect_health_takeoff_goto_land(speedup):
     port = free_udp_port()
-    with running_vehicle(port, speedup=1.0) as vehicle, mavsdk_autopilot(port) as system:
+    with running_vehicle(port, speedup=speedup) as vehicle, mavsdk_autopilot(port) as system:
         telemetry, action, info = Telemetry(system), Action(system), Info(system)
         assert system.get_system_id() == 1 and system.has_autopilot()
         assert wait_for(lambda: _healthy(telemetry), 10), vars(telemetry.health())
@@ -69,9 +70,10 @@ def _version(info):
         return None
 
 
-def test_parameters_get_set_and_get_all():
+@pytest.mark.parametrize("speedup", [1.0, 10.0])
+def test_parameters_get_set_and_get_all(speedup):
     port = free_udp_port()
-    with running_vehicle(port, speedup=1.0) as vehicle, mavsdk_autopilot(port) as system:
+    with running_vehicle(port, speedup=speedup) as vehicle, mavsdk_autopilot(port) as system:
         store = vehicle.sim.params
         param = Param(system)
         everything = param.get_all_params()
@@ -98,9 +100,10 @@ def test_parameters_get_set_and_get_all():
             param.get_param_float("NO_SUCH_PARAM")
 
 
-def test_gps_failure_injection_lands_the_vehicle():
+@pytest.mark.parametrize("speedup", [5.0, 10.0])
+def test_gps_failure_injection_lands_the_vehicle(speedup):
     port = free_udp_port()
-    with running_vehicle(port, speedup=5.0), mavsdk_autopilot(port) as system:
+    with running_vehicle(port, speedup=speedup), mavsdk_autopilot(port) as system:
         telemetry, action, param = Telemetry(system), Action(system), Param(system)
         failure = Failure(system)  # created first: it must still hear SYS_FAILURE_EN change
         assert wait_for(lambda: _healthy(telemetry), 10)
@@ -115,7 +118,7 @@ def test_gps_failure_injection_lands_the_vehicle():
         assert wait_for(lambda: telemetry.flight_mode() == FlightMode.LAND, 3)
         assert wait_for(lambda: not telemetry.armed(), 20)
         with pytest.raises(ActionError):
-            action.arm()  # no position: pre-arm checks refuse
+            action.arm()  # no position, and LAND needs one: refused
 
 
 def _inject(failure):

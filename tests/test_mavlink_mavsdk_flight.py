@@ -2,7 +2,7 @@
 
 The vehicle runs in a thread of this process; MAVSDK listens on its own
 loopback port. Mission and offboard run at `max`, orbit and manual control
-at 5x (their checks sample the flight at wall-clock intervals).
+at 5x and 10x (their checks sample the flight at wall-clock intervals).
 """
 
 import math
@@ -113,11 +113,12 @@ def test_offboard_position_and_velocity_from_the_ground():
         assert wait_for(lambda: not telemetry.armed(), 20)
 
 
-def test_orbit_around_a_given_centre_at_an_amsl_altitude():
+@pytest.mark.parametrize("speedup", [5.0, 10.0])
+def test_orbit_around_a_given_centre_at_an_amsl_altitude(speedup):
     from mavsdk.plugins.action import OrbitYawBehavior
 
     port = free_udp_port()
-    with running_vehicle(port, speedup=5.0), mavsdk_autopilot(port) as system:
+    with running_vehicle(port, speedup=speedup), mavsdk_autopilot(port) as system:
         telemetry, action = Telemetry(system), Action(system)
         assert wait_for(lambda: _healthy(telemetry), 10)
         home = telemetry.home()
@@ -149,11 +150,12 @@ def _moved(a, b):
     return math.hypot(north, east)
 
 
-def test_manual_control_in_position_mode():
+@pytest.mark.parametrize("speedup", [5.0, 10.0])
+def test_manual_control_in_position_mode(speedup):
     from mavsdk.plugins.manual_control import ManualControl
 
     port = free_udp_port()
-    with running_vehicle(port, speedup=5.0), mavsdk_autopilot(port) as system:
+    with running_vehicle(port, speedup=speedup), mavsdk_autopilot(port) as system:
         telemetry, action, sticks = Telemetry(system), Action(system), ManualControl(system)
         assert wait_for(lambda: _healthy(telemetry), 10)
         stick = [0.0, 0.0, 0.5, 0.0]  # x forward, y right, z throttle (0.5 centre), r yaw

@@ -91,6 +91,8 @@ class Commander:
                                  FlightMode.ALTCTL, FlightMode.STABILIZED, FlightMode.MANUAL, FlightMode.OFFBOARD,
                                  FlightMode.LAND):
                 return denied(f"arming denied: not in a mode one can arm in ({self.mode.name})")
+            if (self.mode.needs_position or self.mode is FlightMode.LAND) and not pf.position_valid:
+                return denied(f"arming denied: {self.mode.name} needs a position estimate")
         self.armed, self.armed_at, self.has_flown, self.terminated = True, now, False, False
         self.mode_changed = True
         self.say(mav.MAV_SEVERITY_INFO, "Armed")
