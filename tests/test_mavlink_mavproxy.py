@@ -58,10 +58,11 @@ class Console:
             self.proc.wait()
 
 
-def test_mavproxy_connects_lists_parameters_and_downloads_the_mission(tmp_path):
+@pytest.mark.parametrize("speedup", ["1", "10"])
+def test_mavproxy_connects_lists_parameters_and_downloads_the_mission(tmp_path, speedup):
     n = free_instance()
     gcs = RawClient(14550 + n)
-    vehicle = mavquad_run("--instance", str(n))
+    vehicle = mavquad_run("--instance", str(n), "--speedup", speedup)
     console = None
     try:
         assert gcs.heartbeat(20) is not None

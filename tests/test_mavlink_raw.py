@@ -23,6 +23,12 @@ TAKEOFF = (4 << 16) | (2 << 24)
 LAND = (4 << 16) | (6 << 24)
 
 
+@pytest.fixture(params=[1.0, 10.0], ids=["1x", "10x"])
+def speedup(request):
+    """The protocol must behave the same at any speed-up."""
+    return request.param
+
+
 @pytest.fixture
 def link():
     port = free_udp_port()
@@ -37,9 +43,9 @@ def _ready(client, timeout=10.0):
                        lambda m: m.onboard_control_sensors_health & mav.MAV_SYS_STATUS_PREARM_CHECK) is not None
 
 
-def test_heartbeat_identity_and_px4_custom_mode(link):
+def test_heartbeat_identity_and_px4_custom_mode(link, speedup):
     port, client = link
-    with running_vehicle(port):
+    with running_vehicle(port, speedup=speedup):
         hb = client.heartbeat()
         assert hb is not None
         assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 1)
@@ -60,9 +66,9 @@ def test_heartbeat_identity_and_px4_custom_mode(link):
         assert {(m.get_srcSystem(), m.get_srcComponent()) for m in client.collect(0.5)} == {(1, 1)}
 
 
-def test_autopilot_version_by_request_message_and_legacy_command(link):
+def test_autopilot_version_by_request_message_and_legacy_command(link, speedup):
     port, client = link
-    with running_vehicle(port):
+    with running_vehicle(port, speedup=speedup):
         client.heartbeat()
         for command, param in ((mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
                                (mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)):
@@ -115,9 +121,9 @@ def test_arm_takeoff_land_over_command_long_and_command_int(link):
         assert vehicle.router.bad_frames == 0
 
 
-def test_unknown_command_is_unsupported_and_a_refusal_is_denied_with_a_reason(link):
+def test_unknown_command_is_unsupported_and_a_refusal_is_denied_with_a_reason(link, speedup):
     port, client = link
-    with running_vehicle(port):
+    with running_vehicle(port, speedup=speedup):
         client.heartbeat()
         assert client.command(31999).result == mav.MAV_RESULT_UNSUPPORTED
         assert client.command_int(31999, mav.MAV_FRAME_GLOBAL).result == mav.MAV_RESULT_UNSUPPORTED
@@ -166,9 +172,9 @@ def _arm_frame(target_system=1, target_component=1, system=245) -> bytes:
                                       1, 0, 0, 0, 0, 0, 0).pack(sender)
 
 
-def test_garbage_bad_crc_truncated_and_misaddressed_frames_change_nothing(link):
+def test_garbage_bad_crc_truncated_and_misaddressed_frames_change_nothing(link, speedup):
     port, client = link
-    with running_vehicle(port) as vehicle:
+    with running_vehicle(port, speedup=speedup) as vehicle:
         client.heartbeat()
         _ready(client)
         good = _arm_frame()
@@ -197,9 +203,9 @@ def _raw_bits(value: float) -> int:
     return struct.unpack("<I", struct.pack("<f", value))[0]
 
 
-def test_parameters_list_read_set_bytewise_and_refusals(link):
+def test_parameters_list_read_set_bytewise_and_refusals(link, speedup):
     port, client = link
-    with running_vehicle(port) as vehicle:
+    with running_vehicle(port, speedup=speedup) as vehicle:
         store = vehicle.sim.params
         client.heartbeat()
         client.mav.param_request_list_send(1, 1)
@@ -299,9 +305,9 @@ OTHER = [(0, 3, mav.MAV_CMD_NAV_WAYPOINT, 1, 1, 0.0, 2.0, 0.0, NAN, LAT - 500, L
     (s, 3, mav.MAV_CMD_NAV_WAYPOINT, 0, 1, 0.0, 2.0, 0.0, NAN, LAT - 500, LON + 100 * s, 10.0, 0) for s in range(1, 5)]
 
 
-def test_mission_fence_rally_round_trip_and_broken_uploads_keep_the_old_plan(link):
+def test_mission_fence_rally_round_trip_and_broken_uploads_keep_the_old_plan(link, speedup):
     port, client = link
-    with running_vehicle(port) as vehicle:
+    with running_vehicle(port, speedup=speedup) as vehicle:
         client.heartbeat()
         assert _upload(client, MISSION).type == mav.MAV_MISSION_ACCEPTED
         assert _same(_download(client), MISSION)
@@ -358,10 +364,10 @@ def test_message_interval_changes_a_stream_rate(link):
         assert client.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 12345, 1000).result == mav.MAV_RESULT_UNSUPPORTED
 
 
-def test_signing_rejects_unsigned_and_wrongly_signed_commands(link):
+def test_signing_rejects_unsigned_and_wrongly_signed_commands(link, speedup):
     port, client = link
     key = signing_key("correct horse battery staple")
-    with running_vehicle(port, signing_key=key) as vehicle:
+    with running_vehicle(port, speedup=speedup, signing_key=key) as vehicle:
         hb = client.heartbeat()
         assert hb is not None and hb.get_signed() is False  # the client has no key: it cannot check
         assert hb._header.incompat_flags & mav.MAVLINK_IFLAG_SIGNED
