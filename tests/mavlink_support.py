@@ -174,3 +174,17 @@ def wait_for(predicate, timeout: float, every: float = 0.05):
             return value
         time.sleep(every)
     return None
+
+
+def assert_all_params_match(store, everything) -> None:
+    """A client's get_all_params (MAVSDK native or gRPC) holds every parameter, with the store's value and type."""
+    from firmware_model.params.table import ParamType
+
+    ints = {p.name: p.value for p in everything.int_params}
+    floats = {p.name: p.value for p in everything.float_params}
+    assert len(ints) + len(floats) == store.count
+    for d, value in store:
+        if d.type is ParamType.INT32:
+            assert ints[d.name] == value
+        else:
+            assert abs(floats[d.name] - value) <= 1e-6 * max(1.0, abs(value))

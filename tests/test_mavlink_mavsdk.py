@@ -16,8 +16,7 @@ from mavsdk.plugins.info import Info  # noqa: E402
 from mavsdk.plugins.param import Param, ParamError  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 
-from firmware_model.params.table import ParamType  # noqa: E402
-from mavlink_support import free_udp_port, mavsdk_autopilot, running_vehicle, wait_for  # noqa: E402
+from mavlink_support import assert_all_params_match, free_udp_port, mavsdk_autopilot, running_vehicle, wait_for  # noqa: E402
 
 EARTH_RADIUS = 6_371_000.0
 
@@ -76,15 +75,7 @@ def test_parameters_get_set_and_get_all(speedup):
     with running_vehicle(port, speedup=speedup) as vehicle, mavsdk_autopilot(port) as system:
         store = vehicle.sim.params
         param = Param(system)
-        everything = param.get_all_params()
-        ints = {p.name: p.value for p in everything.int_params}
-        floats = {p.name: p.value for p in everything.float_params}
-        assert len(ints) + len(floats) == store.count
-        for d, value in store:
-            if d.type is ParamType.INT32:
-                assert ints[d.name] == value
-            else:
-                assert floats[d.name] == pytest.approx(value)
+        assert_all_params_match(store, param.get_all_params())
         param.set_param_int("SYS_FAILURE_EN", 1)
         assert param.get_param_int("SYS_FAILURE_EN") == 1 and store.get("SYS_FAILURE_EN") == 1
         param.set_param_float("MPC_XY_CRUISE", 7.5)

@@ -23,9 +23,8 @@ from mavsdk_grpc.offboard import PositionNedYaw, VelocityBodyYawspeed, VelocityN
 from mavsdk_grpc.param import ParamError  # noqa: E402
 from mavsdk_grpc.telemetry import FlightMode  # noqa: E402
 
-from firmware_model.params.table import ParamType  # noqa: E402
 
-from mavlink_support import free_udp_port, running_vehicle  # noqa: E402
+from mavlink_support import assert_all_params_match, free_udp_port, running_vehicle  # noqa: E402
 
 EARTH_RADIUS = 6_371_000.0
 
@@ -246,15 +245,7 @@ def test_grpc_manual_control_in_position_mode():
 def test_grpc_parameters_get_set_and_get_all():
     async def scenario(drone, vehicle):
         store = vehicle.sim.params
-        everything = await drone.param.get_all_params()
-        ints = {p.name: p.value for p in everything.int_params}
-        floats = {p.name: p.value for p in everything.float_params}
-        assert len(ints) + len(floats) == store.count
-        for d, value in store:
-            if d.type is ParamType.INT32:
-                assert ints[d.name] == value
-            else:
-                assert floats[d.name] == pytest.approx(value)
+        assert_all_params_match(store, await drone.param.get_all_params())
         await drone.param.set_param_int("SYS_FAILURE_EN", 1)
         assert await drone.param.get_param_int("SYS_FAILURE_EN") == 1 and store.get("SYS_FAILURE_EN") == 1
         await drone.param.set_param_float("MPC_XY_CRUISE", 7.5)
