@@ -213,8 +213,16 @@ def test_parameters_list_read_set_bytewise_and_refusals(link, speedup):
         end = time.monotonic() + 10
         while len(got) < store.count and time.monotonic() < end:
             m = client.recv("PARAM_VALUE", 1)
-            if m is not None:
-                got[m.param_index] = m
+            if m is None:
+                break
+            got[m.param_index] = m
+        for _ in range(3):  # UDP may drop some under load: ask for the gaps by index, as MAVSDK and QGC do
+            missing = [i for i in range(store.count) if i not in got]
+            for i in missing:
+                client.mav.param_request_read_send(1, 1, b"", i)
+                m = client.recv("PARAM_VALUE", 1)
+                if m is not None:
+                    got[m.param_index] = m
         assert sorted(got) == list(range(store.count))
         assert {m.param_count for m in got.values()} == {store.count}
         by_name = {m.param_id: m for m in got.values()}
