@@ -162,6 +162,7 @@ class Autopilot:
         self._motor_dead_since: dict[int, float] = {}
         self.motor_failure: str | None = None
         self._prearm_problem: str | None = "no sensor data"
+        self._converged_once = False
         self._write_outputs()
 
     # -- configuration --------------------------------------------------------------------------
@@ -373,10 +374,19 @@ class Autopilot:
         missing = [name for name, ok in health.items() if not ok and name != "gps"]
         return PreflightStatus(
             sensors_ok=not missing, sensor_problem=f"no {', '.join(missing)} data" if missing else "",
-            estimator_converged=e is not None and e.converged,
+            estimator_converged=self._estimator_settled(e),
             position_valid=e is not None and e.local_position_valid and e.gps_ok,
             battery_remaining=self.battery.status.remaining, landed=landed,
             geofence_ok=e is None or self.home is None or self._check_geofence(e) is None)
+
+    def _estimator_settled(self, e: EstimatorState | None) -> bool:
+        """Converged at rest once, and still valid since: an estimate does not un-converge because
+        the vehicle has just landed and is still settling (its at-rest test reads gravity)."""
+        if e is None:
+            return False
+        if e.converged:
+            self._converged_once = True
+        return self._converged_once and e.attitude_valid and e.local_position_valid
 
     def _to_local(self, lat: float, lon: float, alt: float) -> tuple[float, float, float]:
         if self.origin is None:
